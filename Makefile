@@ -1,0 +1,27 @@
+# dcc_planner_ros: two commands. `make run` (the main job) and `make test`.
+# Each creates or refreshes .venv from requirements.txt when it is missing or older than the pins.
+
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+STAMP  := $(VENV)/.installed
+export OMP_NUM_THREADS := 1
+RUN_OUT ?= runs/$(shell date +%Y%m%d-%H%M%S)
+
+.PHONY: run test venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/dcc-planner toy --complementarity all --out $(RUN_OUT)
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest -q --timeout=900 -p no:cacheprovider test
+
+clean:
+	rm -rf $(VENV) build install log

@@ -1,0 +1,131 @@
+"""The benchmark suite (``dcc-planner bench``): medians and ratios measured in one run.
+
+No test asserts a time; this is where speed is measured. Model cases time the
+symbolic model's functions and their Jacobians through CasADi's virtual
+machine and through compiled C, beside Pinocchio computing the same numbers.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .codegen import CompileStats, compile_functions
+from .model_check import random_configuration
+from .robot_model import RobotModel, quat_xyzw_to_wxyz
+from .settings import load_robot_settings
+from .symbolic_model import SymbolicModel
+
+
+def machine() -> dict:
+    """Cores and CPU model of this machine."""
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cores": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
+            "casadi": ca.__version__, "pinocchio": pin.__version__}
+
+
+def _median_time(fn, repeats: int, inner: int) -> float:
+    """Median over `repeats` of the mean time of `inner` calls [s]."""
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        samples.append((time.perf_counter() - t0) / inner)
+    return statistics.median(samples)
+
+
+def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, progress=None) -> list[dict]:
+    """Evaluation time per configuration of CoM, CMM, feet and their Jacobians: VM, compiled C, Pinocchio."""
+    settings = load_robot_settings(robot_name)
+    robot = RobotModel(settings.robot)
+    t0 = time.perf_counter()
+    sym = SymbolicModel(robot)
+    x = ca.vertcat(sym.p_B, sym.rho_B, sym.s)
+    feet = sym.feet(sym.p_B, sym.rho_B, sym.s)
+    values = ca.Function("model_values", [x], [sym.com_expr, ca.jacobian(sym.momentum_expr, sym.nu),
+                                               feet[0], feet[1], feet[2], feet[3]])
+    jac_in = ca.vertcat(sym.com_expr, sym.momentum_expr, ca.vec(sym.contact_points_expr))
+    jacobians = ca.Function("model_jacobians", [x, sym.nu], [ca.jacobian(jac_in, x)])
+    build_s = time.perf_counter() - t0
+    rng = np.random.default_rng(1)
+    qs = [random_configuration(robot, rng) for _ in range(batch)]
+    X = np.array([np.concatenate([q[0:3], quat_xyzw_to_wxyz(q[3:7]), q[7:][robot._to_model]]) for q in qs]).T
+    NU = rng.normal(size=(6 + robot.n_joints, batch))
+    CompileStats.compile_s = 0.0
+    compiled_values, compiled_jac = compile_functions([values, jacobians], f"bench_model_{robot_name}")
+    compile_s = CompileStats.compile_s
+    cases = []
+
+    def case(name, fn, instructions=None):
+        per = _median_time(fn, repeats, 1) / batch
+        cases.append({"name": name, "robot": robot_name, "n_joints": robot.n_joints,
+                      "time_per_eval_us": per * 1e6, "instructions": instructions})
+        if progress:
+            progress(len(cases), 6, name)
+
+    mv, mj = values.map(batch), jacobians.map(batch)
+    cv, cj = compiled_values.map(batch), compiled_jac.map(batch)
+    case("model: CoM+CMM+feet, CasADi VM", lambda: mv(X), values.n_instructions())
+    case("model: CoM+CMM+feet, compiled C", lambda: cv(X), values.n_instructions())
+    m, d = robot.model, robot.data
+
+    def pinocchio_values():
+        for q in qs:
+            pin.computeCentroidalMap(m, d, q)
+            pin.centerOfMass(m, d, q, False)
+            pin.updateFramePlacements(m, d)
+
+    case("model: CoM+CMM+feet, Pinocchio", pinocchio_values)
+    case("model: Jacobians of CoM, h, contact points, CasADi VM", lambda: mj(X, NU), jacobians.n_instructions())
+    case("model: Jacobians of CoM, h, contact points, compiled C", lambda: cj(X, NU), jacobians.n_instructions())
+
+    def pinocchio_jacobians():
+        for q in qs:
+            pin.computeCentroidalMapTimeVariation(m, d, q, np.zeros(m.nv))
+            pin.jacobianCenterOfMass(m, d, q, False)
+            pin.computeJointJacobians(m, d, q)
+
+    case("model: Jacobians (CoM, CMM dot, joints), Pinocchio", pinocchio_jacobians)
+    ref_vm, ref_c, ref_pin = (cases[i]["time_per_eval_us"] for i in range(3))
+    for c in cases[:3]:
+        c["ratio_to_compiled"] = c["time_per_eval_us"] / ref_c
+    for c in cases[3:]:
+        c["ratio_to_compiled"] = c["time_per_eval_us"] / cases[4]["time_per_eval_us"]
+    cases[0]["build_s"] = build_s
+    cases[1]["compile_s"] = compile_s
+    return cases
+
+
+def run_bench(suites: list[str], robots: list[str], progress=None) -> dict:
+    """All requested suites, one JSON document."""
+    out = {"machine": machine(), "cases": []}
+    for robot in robots:
+        if "model" in suites:
+            out["cases"] += model_cases(robot, progress=progress)
+    return out
+
+
+def format_table(result: dict) -> str:
+    """A plain-text table of the cases."""
+    lines = [f"machine: {result['machine']['cores']} cores, {result['machine']['cpu']}"]
+    for c in result["cases"]:
+        if "time_per_eval_us" in c:
+            ins = f"{c['instructions']:>7d} instr" if c.get("instructions") else " " * 13
+            lines.append(f"{c['robot']:6s} {c['name']:58s} {c['time_per_eval_us']:9.2f} us/eval"
+                         f"  {ins}  x{c['ratio_to_compiled']:.2f} of compiled")
+    return "\n".join(lines)

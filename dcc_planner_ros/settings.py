@@ -1,0 +1,406 @@
+"""Typed planner settings, read once from a ROS 2 params file and validated.
+
+One schema serves the command line and the node: every parameter is a field of
+a frozen dataclass below, with its unit, its meaning and its admissible range
+in the field's metadata. The params file has the ROS 2 layout::
+
+    dcc_planner:
+      ros__parameters:
+        robot:
+          name: icub
+        weights:
+          swing: 1000.0
+
+Nested groups become dotted parameter names (``weights.swing``), exactly as
+``rclpy`` flattens them, so the node declares the same names from the same
+schema (:func:`iter_parameters`). Units are SI throughout.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping, get_args, get_origin, get_type_hints
+
+import yaml
+
+NODE_NAME = "dcc_planner"
+"""The node name under which parameters live in a params file."""
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+
+
+class SettingsError(ValueError):
+    """A params file or a parameter value is wrong; the message names the key and the file."""
+
+
+def param(default: Any, description: str, *, unit: str = "", lo: float | None = None,
+          hi: float | None = None, choices: tuple[str, ...] | None = None,
+          length: int | None = None) -> Any:
+    """A settings field with its documentation and admissible values.
+
+    ``lo``/``hi`` bound a number (or each element of a list of numbers),
+    inclusive; ``choices`` restricts a string; ``length`` fixes a list's length.
+    """
+    meta = {"description": description, "unit": unit, "lo": lo, "hi": hi,
+            "choices": choices, "length": length}
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+# --------------------------------------------------------------------------- groups
+
+ICUB_JOINTS = [
+    "torso_pitch", "torso_roll", "torso_yaw",
+    "l_shoulder_pitch", "l_shoulder_roll", "l_shoulder_yaw", "l_elbow",
+    "r_shoulder_pitch", "r_shoulder_roll", "r_shoulder_yaw", "r_elbow",
+    "l_hip_pitch", "l_hip_roll", "l_hip_yaw", "l_knee", "l_ankle_pitch", "l_ankle_roll",
+    "r_hip_pitch", "r_hip_roll", "r_hip_yaw", "r_knee", "r_ankle_pitch", "r_ankle_roll",
+]
+ICUB_POSTURE = [
+    0.0, 0.0, 0.0,
+    -0.16, 0.4, 0.0, 0.5,
+    -0.16, 0.4, 0.0, 0.5,
+    0.3, 0.0, 0.0, -0.55, -0.25, 0.0,
+    0.3, 0.0, 0.0, -0.55, -0.25, 0.0,
+]
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """Which robot, which of its joints the planner moves, and its feet (report eqs. 25, 44)."""
+
+    name: str = param("icub", "robot name, used in logs and summaries")
+    urdf: str = param("icub_description/robots/icub.urdf",
+                      "URDF path relative to example-robot-data's robots/ folder")
+    joints: list = param(ICUB_JOINTS, "joints the planner moves (s); the others are locked at zero")
+    posture: list = param(ICUB_POSTURE, "standing posture s* of the planned joints, in their order",
+                          unit="rad", lo=-math.pi, hi=math.pi)
+    left_foot_frame: str = param("l_sole", "frame of the left sole, z normal to the sole")
+    right_foot_frame: str = param("r_sole", "frame of the right sole, z normal to the sole")
+    foot_length: float = param(0.19, "length (x) of each foot's contact rectangle", unit="m",
+                               lo=0.01, hi=1.0)
+    foot_width: float = param(0.09, "width (y) of each foot's contact rectangle", unit="m",
+                              lo=0.01, hi=1.0)
+    foot_offset_x: float = param(0.02, "x of the rectangle's centre in the sole frame", unit="m",
+                                 lo=-0.5, hi=0.5)
+    orientation_frame: str = param("chest", "frame kept at its standing orientation (eq. 62)")
+
+
+@dataclass(frozen=True)
+class HorizonSettings:
+    """The receding horizon's discretisation."""
+
+    knots: int = param(20, "number of control intervals N in the horizon", lo=2, hi=200)
+    dt: float = param(0.1, "duration of one interval", unit="s", lo=0.001, hi=1.0)
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """Contact model: the complementarity variants and their parameters (eqs. 9, 14, 20-22, 29-31, 102)."""
+
+    normal: str = param("dcc", "normal complementarity variant",
+                        choices=("dcc", "hyperbolic", "classical"))
+    planar: str = param("tanh", "planar complementarity variant", choices=("tanh", "relaxed"))
+    friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
+    dcc_gain: float = param(20.0, "DCC Baumgarte gain K_bs (eq. 14)", unit="1/s", lo=0.0, hi=1e4)
+    dcc_epsilon: float = param(0.05, "DCC relaxation eps (eq. 14)", unit="N m/s", lo=0.0, hi=10.0)
+    hyperbolic_scaling: float = param(500.0, "sech scaling k_h (eq. 20)", unit="1/m", lo=0.0, hi=1e5)
+    hyperbolic_gain: float = param(250.0, "force decay gain K_fz (eq. 22)", unit="1/s", lo=0.0, hi=1e5)
+    classical_epsilon: float = param(0.004, "relaxation eps of h n^T f <= eps (eq. 9)", unit="N m",
+                                     lo=0.0, hi=10.0)
+    planar_scaling: float = param(10.0, "tanh scaling k_t of the planar DCC (eq. 31)", unit="1/m",
+                                  lo=0.0, hi=1e5)
+    planar_epsilon: float = param(0.005, "relaxation eps_p of the relaxed planar condition (eq. 102)",
+                                  unit="N m/s", lo=0.0, hi=10.0)
+    max_force_rate: float = param(100.0, "bound M_f on each force-rate component (eq. 51)", unit="N/s",
+                                  lo=0.0, hi=1e6)
+    max_point_velocity: float = param(1.0, "bound M_v on each contact-point control (eq. 50)",
+                                      unit="m/s", lo=0.0, hi=100.0)
+
+
+# Other groups (the whole-body problem's limits, weights and targets, the
+# solver, the walk and the node) join this schema with the issues that use
+# them; the toy problem's settings follow.
+
+
+@dataclass(frozen=True)
+class ToySettings:
+    """The falling point mass of the report's section 4 (eqs. 77-89)."""
+
+    mass: float = param(0.2, "mass m", unit="kg", lo=1e-3, hi=100.0)
+    initial_height: float = param(0.1, "initial height x0", unit="m", lo=0.0, hi=10.0)
+    initial_velocity: float = param(0.0, "initial velocity v0", unit="m/s", lo=-10.0, hi=10.0)
+    duration: float = param(1.0, "horizon length", unit="s", lo=0.01, hi=100.0)
+    knots: int = param(100, "number of intervals", lo=2, hi=10000)
+    max_force_rate: float = param(1000.0, "bound M_uf on the contact-force rate (eq. 86)", unit="N/s",
+                                  lo=0.0, hi=1e7)
+    force_rate_weight: float = param(1e-6, "regularisation weight on u_f^2 beside min p^2",
+                                     unit="1/s", lo=0.0, hi=1e3)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything the planner reads from a params file."""
+
+    robot: RobotSettings = field(default_factory=RobotSettings)
+    horizon: HorizonSettings = field(default_factory=HorizonSettings)
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    toy: ToySettings = field(default_factory=ToySettings)
+
+    def replace(self, **dotted: Any) -> "Settings":
+        """A copy with some values changed, by dotted name: ``s.replace(**{"contact.normal": "dcc"})``."""
+        flat = dict(flatten(self))
+        for key, value in dotted.items():
+            if key not in flat:
+                raise SettingsError(f"unknown parameter '{key}'")
+            flat[key] = value
+        return settings_from_flat(flat, source="<replace>")
+
+
+# --------------------------------------------------------------------------- schema walk
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One leaf of the schema: dotted name, Python type, default and documentation."""
+
+    name: str
+    type: type
+    element_type: type | None
+    default: Any
+    description: str
+    unit: str
+    lo: float | None
+    hi: float | None
+    choices: tuple[str, ...] | None
+    length: int | None
+
+
+def _list_element_type(spec_default: list) -> type:
+    if spec_default and all(isinstance(v, str) for v in spec_default):
+        return str
+    if spec_default and all(isinstance(v, bool) for v in spec_default):
+        return bool
+    if spec_default and all(isinstance(v, int) and not isinstance(v, bool) for v in spec_default):
+        return int
+    return float
+
+
+def iter_parameters(cls: type = Settings, prefix: str = "") -> Iterator[ParameterSpec]:
+    """Every leaf parameter of the schema, in declaration order."""
+    hints = get_type_hints(cls)
+    defaults = cls()
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        typ = hints[f.name]
+        if dataclasses.is_dataclass(typ):
+            yield from iter_parameters(typ, prefix=name + ".")
+            continue
+        default = getattr(defaults, f.name)
+        base = get_origin(typ) or typ
+        element = None
+        if base is list:
+            args = get_args(typ)
+            element = args[0] if args else _list_element_type(default)
+        m = f.metadata
+        yield ParameterSpec(name, base, element, default, m["description"], m["unit"],
+                            m["lo"], m["hi"], m["choices"], m["length"])
+
+
+PARAMETERS: dict[str, ParameterSpec] = {p.name: p for p in iter_parameters()}
+
+
+def flatten(settings: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """(dotted name, value) for every leaf of a settings object."""
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if dataclasses.is_dataclass(value):
+            yield from flatten(value, prefix=f"{prefix}{f.name}.")
+        else:
+            yield f"{prefix}{f.name}", value
+
+
+def _type_name(t: type) -> str:
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false",
+            list: "a list"}.get(t, t.__name__)
+
+
+def check_value(spec: ParameterSpec, value: Any, source: str) -> Any:
+    """The value converted to the parameter's type, or SettingsError naming key and source."""
+    where = f"{source}: parameter '{spec.name}'"
+
+    def scalar(t: type, v: Any, what: str) -> Any:
+        if t is float:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise SettingsError(f"{where}: {what} must be {_type_name(float)}, got {v!r}")
+            v = float(v)
+            if not math.isfinite(v):
+                raise SettingsError(f"{where}: {what} must be finite, got {v!r}")
+        elif t is int:
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise SettingsError(f"{where}: {what} must be {_type_name(int)}, got {v!r}")
+        elif t is bool:
+            if not isinstance(v, bool):
+                raise SettingsError(f"{where}: {what} must be {_type_name(bool)}, got {v!r}")
+        elif t is str:
+            if not isinstance(v, str):
+                raise SettingsError(f"{where}: {what} must be {_type_name(str)}, got {v!r}")
+            if spec.choices is not None and v not in spec.choices:
+                raise SettingsError(f"{where}: {v!r} is not one of {', '.join(spec.choices)}")
+        if t in (float, int):
+            if spec.lo is not None and v < spec.lo or spec.hi is not None and v > spec.hi:
+                raise SettingsError(
+                    f"{where}: {what} {v!r} is outside [{spec.lo}, {spec.hi}]"
+                    + (f" {spec.unit}" if spec.unit else ""))
+        return v
+
+    if spec.type is list:
+        if isinstance(value, tuple):
+            value = list(value)
+        if not isinstance(value, list):
+            raise SettingsError(f"{where}: must be a list, got {value!r}")
+        if spec.length is not None and len(value) != spec.length:
+            raise SettingsError(f"{where}: must have {spec.length} elements, got {len(value)}")
+        return [scalar(spec.element_type, v, f"element {i}") for i, v in enumerate(value)]
+    return scalar(spec.type, value, "value")
+
+
+def _nest(flat: Mapping[str, Any], cls: type = Settings, prefix: str = "") -> Any:
+    hints = get_type_hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(hints[f.name]):
+            kwargs[f.name] = _nest(flat, hints[f.name], name + ".")
+        elif name in flat:
+            kwargs[f.name] = flat[name]
+    return cls(**kwargs)
+
+
+def _check_consistency(s: Settings, source: str) -> None:
+    """Checks that involve more than one parameter."""
+    if len(s.robot.posture) != len(s.robot.joints):
+        raise SettingsError(
+            f"{source}: parameter 'robot.posture' has {len(s.robot.posture)} values but "
+            f"'robot.joints' names {len(s.robot.joints)} joints")
+    if len(set(s.robot.joints)) != len(s.robot.joints):
+        dup = sorted({j for j in s.robot.joints if s.robot.joints.count(j) > 1})
+        raise SettingsError(f"{source}: parameter 'robot.joints' repeats {', '.join(dup)}")
+
+
+def settings_from_flat(flat: Mapping[str, Any], source: str = "<parameters>") -> Settings:
+    """Settings from dotted names to values; unknown names, wrong types and ranges are errors."""
+    checked = {}
+    for key, value in flat.items():
+        spec = PARAMETERS.get(key)
+        if spec is None:
+            raise SettingsError(f"{source}: unknown parameter '{key}'")
+        checked[key] = check_value(spec, value, source)
+    s = _nest(checked)
+    _check_consistency(s, source)
+    return s
+
+
+def _flatten_mapping(m: Mapping[str, Any], prefix: str, source: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in m.items():
+        if not isinstance(k, str):
+            raise SettingsError(f"{source}: key {k!r} under '{prefix or 'ros__parameters'}' is not a name")
+        name = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten_mapping(v, name + ".", source))
+        else:
+            out[name] = v
+    return out
+
+
+def load_settings(path: str | Path) -> Settings:
+    """Read and validate a params file (``dcc_planner: {ros__parameters: ...}``)."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SettingsError(f"{source}: cannot read the params file ({e.strerror})") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise SettingsError(f"{source}: not valid YAML ({e})") from None
+    if not isinstance(doc, Mapping):
+        raise SettingsError(f"{source}: expected '{NODE_NAME}: {{ros__parameters: ...}}' at the top")
+    # ROS 2 params files may address the node by its name, its fully qualified name, or a wildcard.
+    keys = [k for k in doc if isinstance(k, str) and k.strip("/") in (NODE_NAME, "**", "*")
+            or isinstance(k, str) and k.endswith("/" + NODE_NAME)]
+    others = [k for k in doc if k not in keys]
+    if others:
+        raise SettingsError(f"{source}: unknown top-level key '{others[0]}' (expected '{NODE_NAME}')")
+    if not keys:
+        raise SettingsError(f"{source}: no '{NODE_NAME}' section")
+    flat: dict[str, Any] = {}
+    for k in keys:
+        section = doc[k]
+        if not isinstance(section, Mapping) or set(section) != {"ros__parameters"}:
+            raise SettingsError(f"{source}: '{k}' must hold exactly one key, 'ros__parameters'")
+        params = section["ros__parameters"]
+        if params is None:
+            continue
+        if not isinstance(params, Mapping):
+            raise SettingsError(f"{source}: '{k}.ros__parameters' must be a mapping")
+        flat.update(_flatten_mapping(params, "", source))
+    flat.pop("use_sim_time", None)  # a standard ROS parameter, read by the node itself
+    return settings_from_flat(flat, source)
+
+
+def robot_config_path(robot: str) -> Path:
+    """The shipped params file of a robot by name (``config/<robot>.yaml``)."""
+    path = CONFIG_DIR / f"{robot}.yaml"
+    if not path.is_file():
+        try:  # installed with colcon: share/dcc_planner_ros/config
+            from ament_index_python.packages import get_package_share_directory
+            path = Path(get_package_share_directory("dcc_planner_ros")) / "config" / f"{robot}.yaml"
+        except Exception:  # noqa: BLE001 - any failure means: not there
+            pass
+    if not path.is_file():
+        known = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+        raise SettingsError(f"unknown robot '{robot}' (no config/{robot}.yaml; known: {', '.join(known)})")
+    return path
+
+
+def load_robot_settings(robot: str = "icub", params: str | Path | None = None) -> Settings:
+    """Settings of a robot by name, or from an explicit params file."""
+    return load_settings(params if params is not None else robot_config_path(robot))
+
+
+def to_params_yaml(settings: Settings) -> str:
+    """The settings written back as a ROS 2 params file."""
+    nested: dict[str, Any] = {}
+    for key, value in flatten(settings):
+        d = nested
+        *groups, leaf = key.split(".")
+        for g in groups:
+            d = d.setdefault(g, {})
+        d[leaf] = value
+    return yaml.safe_dump({NODE_NAME: {"ros__parameters": nested}}, sort_keys=False)
+
+
+def to_commented_params_yaml(settings: Settings, header: str = "") -> str:
+    """A params file of these settings, each parameter with its meaning and unit as a comment."""
+    lines = [f"# {h}" if h else "#" for h in header.splitlines()]
+    lines += [f"{NODE_NAME}:", "  ros__parameters:"]
+    group = None
+    for key, value in flatten(settings):
+        g, leaf = key.split(".", 1)
+        if g != group:
+            group = g
+            lines.append(f"    {g}:")
+        spec = PARAMETERS[key]
+        note = spec.description + (f" [{spec.unit}]" if spec.unit else "")
+        if spec.choices:
+            note += f" ({' | '.join(spec.choices)})"
+        lines.append(f"      # {note}")
+        text = yaml.safe_dump({leaf: value}, default_flow_style=True, width=10_000).strip()
+        lines.append(f"      {text[1:-1]}")
+    return "\n".join(lines) + "\n"

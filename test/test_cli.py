@@ -1,0 +1,27 @@
+"""The command line: help, subcommands, one-line errors."""
+
+import subprocess
+import sys
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", *args], capture_output=True, text=True)
+
+
+def test_help_lists_subcommands():
+    out = run("--help")
+    assert out.returncode == 0
+    for sub in ("model-check", "bench"):
+        assert sub in out.stdout
+
+
+def test_bad_argument_is_one_line_nonzero():
+    out = run("model-check", "--samples", "many")
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and "--samples" in out.stderr
+
+
+def test_unknown_robot_is_one_line_nonzero():
+    out = run("model-check", "--robot", "r2d2")
+    assert out.returncode == 2
+    assert "r2d2" in out.stderr and len(out.stderr.strip().splitlines()) == 1
