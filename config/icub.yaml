@@ -67,6 +67,6 @@ dcc_planner:
       # number of intervals
       knots: 100
       # bound M_uf on the contact-force rate (eq. 86) [N/s]
-      max_force_rate: 1000.0
+      max_force_rate: 100.0
       # regularisation weight on u_f^2 beside min p^2 [1/s]
-      force_rate_weight: 1.0e-06
+      force_rate_weight: 0.01

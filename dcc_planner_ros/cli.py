@@ -45,6 +45,44 @@ def cmd_model_check(args) -> int:
     return 0 if result["passed"] else 1
 
 
+def cmd_toy(args) -> int:
+    from .complementarity import NORMAL_KINDS
+    from .progress import Progress
+    from .settings import load_robot_settings
+    from .toy_problem import rest_checks, solve_toy
+    from .toy_study import plot_sweep, plot_toy, sweep, sweep_table
+
+    settings = load_robot_settings("icub", args.params)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    kinds = list(NORMAL_KINDS) if args.complementarity == "all" else [args.complementarity]
+    results = []
+    for kind in kinds:
+        r = solve_toy(settings, kind)
+        c = rest_checks(r)
+        print(f"{kind:10s} {r.status:16s} {r.iterations:4d} it {r.solve_time_s:6.3f} s  "
+              f"final f {r.final_force:.4f} N (m|g| {r.rest_force:.4f})  tail |v| <= {c['max_speed']:.1e}  "
+              f"tail x <= {c['max_height']:.1e}  min x {c['min_height']:.1e}  max|xf| {r.max_complementarity:.2e}")
+        results.append(r)
+    doc = results[0].to_json() if len(results) == 1 else {
+        "complementarity": "all", "runs": [r.to_json() for r in results]}
+    (out / "toy.json").write_text(json.dumps(doc))
+    plot_toy(results, out / "toy.png")
+    print(f"wrote {out / 'toy.json'} and {out / 'toy.png'}")
+    ok = all(r.success for r in results)
+    if args.sweep:
+        bar = Progress("toy sweep")
+        study = sweep(settings, progress=bar)
+        bar.close()
+        table = sweep_table(study)
+        (out / "sweep.json").write_text(json.dumps(study, indent=1))
+        (out / "sweep.md").write_text(table + "\n")
+        plot_sweep(study, out / "sweep.png")
+        print(table)
+        print(f"wrote {out / 'sweep.json'}, {out / 'sweep.md'} and {out / 'sweep.png'}")
+    return 0 if ok else 1
+
+
 def cmd_bench(args) -> int:
     from .bench import format_table, run_bench
     from .progress import Progress
@@ -76,6 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--tolerance", type=float, default=1e-9, help="max admissible error (default 1e-9)")
     mc.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     mc.set_defaults(func=cmd_model_check)
+
+    t = sub.add_parser("toy", help="the falling-mass problem of the report's section 4",
+                       description="Solve the point mass falling onto the ground (eqs. 77-89).")
+    t.add_argument("--complementarity", default="dcc", choices=["dcc", "hyperbolic", "classical", "all"],
+                   help="normal complementarity variant, or all three in one figure (default dcc)")
+    t.add_argument("--sweep", action="store_true",
+                   help="also run the authors' mass and initial-height sweeps for each variant")
+    t.add_argument("--params", help="params file (its toy and contact groups are used)")
+    t.add_argument("--out", required=True, help="output folder for toy.json and toy.png")
+    t.set_defaults(func=cmd_toy)
 
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation)."))

@@ -136,9 +136,9 @@ class ToySettings:
     initial_velocity: float = param(0.0, "initial velocity v0", unit="m/s", lo=-10.0, hi=10.0)
     duration: float = param(1.0, "horizon length", unit="s", lo=0.01, hi=100.0)
     knots: int = param(100, "number of intervals", lo=2, hi=10000)
-    max_force_rate: float = param(1000.0, "bound M_uf on the contact-force rate (eq. 86)", unit="N/s",
+    max_force_rate: float = param(100.0, "bound M_uf on the contact-force rate (eq. 86)", unit="N/s",
                                   lo=0.0, hi=1e7)
-    force_rate_weight: float = param(1e-6, "regularisation weight on u_f^2 beside min p^2",
+    force_rate_weight: float = param(1e-2, "regularisation weight on u_f^2 beside min p^2",
                                      unit="1/s", lo=0.0, hi=1e3)
 
 

@@ -1,0 +1,141 @@
+"""Contact complementarity, written once for the toy problem and the humanoid.
+
+Normal complementarity (one of three variants, formulation.md) relates a
+contact point's height ``h(p)`` above the ground and the normal force
+``n(p)^T f``; planar complementarity keeps a point from sliding while it is on
+the ground. Each function returns CasADi expressions with their bounds,
+``(g, lower, upper)``, so the caller adds ``lower <= g <= upper`` to its NLP.
+
+The ground is a :class:`Terrain`: ``h(p)`` and ``n(p)`` as functions of the
+point, so that a sloped or stepped plane can replace the flat default.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+NormalKind = Literal["dcc", "hyperbolic", "classical"]
+PlanarKind = Literal["tanh", "relaxed"]
+NORMAL_KINDS: tuple[str, ...] = ("dcc", "hyperbolic", "classical")
+PLANAR_KINDS: tuple[str, ...] = ("tanh", "relaxed")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """Flat ground z = 0: h(p) = p_z, n = e3, t = [e1 e2] (formulation.md, notation)."""
+
+    def height(self, p):
+        """h(p): signed distance of a point above the ground [m]."""
+        return p[2]
+
+    def normal(self, p):
+        """n(p): the ground's unit normal at the point."""
+        return ca.DM([0.0, 0.0, 1.0])
+
+    def tangents(self, p):
+        """t(p) = [e1 e2]: the ground's tangent directions (3 x 2)."""
+        return ca.DM([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
+
+
+FLAT = Terrain()
+
+
+@dataclass(frozen=True)
+class ComplementarityParameters:
+    """The variants' parameters (units in settings.ContactSettings)."""
+
+    dcc_gain: float = 20.0          # K_bs, eq. (14)
+    dcc_epsilon: float = 0.05       # eps, eq. (14)
+    hyperbolic_scaling: float = 500.0  # k_h, eq. (20)
+    hyperbolic_gain: float = 250.0  # K_fz, eq. (22)
+    classical_epsilon: float = 0.004  # eps, eq. (9)
+    max_force_rate: float = 100.0   # M_f, eqs. (21)-(22), (51)
+    planar_scaling: float = 10.0    # k_t, eq. (31)
+    planar_epsilon: float = 0.005   # eps_p, eq. (102)
+
+    @classmethod
+    def from_settings(cls, contact, max_force_rate: float | None = None) -> "ComplementarityParameters":
+        """From settings.ContactSettings (the toy problem passes its own force-rate bound)."""
+        return cls(contact.dcc_gain, contact.dcc_epsilon, contact.hyperbolic_scaling,
+                   contact.hyperbolic_gain, contact.classical_epsilon,
+                   contact.max_force_rate if max_force_rate is None else max_force_rate,
+                   contact.planar_scaling, contact.planar_epsilon)
+
+
+def sech(z):
+    """sech(z) = 1 / cosh(z), without overflow (cosh is clamped where sech < 1e-26)."""
+    return 1.0 / ca.cosh(ca.fmin(ca.fabs(z), 60.0))
+
+
+def complementarity_product(h, f_n):
+    """phi = h(p) n(p)^T f, the product that complementarity drives to zero (eq. 8)."""
+    return h * f_n
+
+
+def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):
+    """The normal complementarity constraint of one contact point, as (g, lower, upper).
+
+    ``h`` is the point's height h(p), ``f_n`` the normal force n^T f, ``h_dot``
+    and ``f_n_dot`` their time derivatives along the dynamics. On flat ground
+    ``h_dot = p_z'`` and ``f_n_dot = u_f,z``; in general they come from the
+    chain rule of eq. (12) (see :func:`normal_rates`).
+    """
+    if kind == "dcc":
+        # eq. (14): zeta <= -K_bs phi + eps, with zeta = d/dt(h n^T f) of eq. (12)
+        zeta = h_dot * f_n + h * f_n_dot
+        g = zeta + prm.dcc_gain * complementarity_product(h, f_n)
+        return g, -ca.inf, prm.dcc_epsilon
+    if kind == "hyperbolic":
+        # eq. (21)-(22) as corrected in formulation.md:
+        # -M_f <= f_n' <= -K_fz (1 - delta) f_n + delta M_f,  delta = sech(k_h h)   (eq. 20)
+        delta = sech(prm.hyperbolic_scaling * h)
+        g = f_n_dot + prm.hyperbolic_gain * (1 - delta) * f_n - delta * prm.max_force_rate
+        return g, -ca.inf, 0.0
+    if kind == "classical":
+        # eq. (9): relaxed complementarity h n^T f <= eps
+        return complementarity_product(h, f_n), -ca.inf, prm.classical_epsilon
+    raise ValueError(f"unknown normal complementarity '{kind}' (expected one of {', '.join(NORMAL_KINDS)})")
+
+
+def normal_rates(terrain: Terrain, p, f, p_dot, f_dot):
+    """(h, n^T f, d/dt h, d/dt n^T f) of a point by the chain rule of eqs. (11)-(12)."""
+    h = terrain.height(p)
+    f_n = ca.dot(terrain.normal(p), f)
+    z = ca.vertcat(p, f)
+    z_dot = ca.vertcat(p_dot, f_dot)
+    return h, f_n, ca.jtimes(h, z, z_dot), ca.jtimes(f_n, z, z_dot)
+
+
+def planar_velocity(kind: str, prm: ComplementarityParameters, h, u_p):
+    """Contact-point velocity p' from its control u_p (eqs. 23, 30-31).
+
+    ``tanh``: T(p) = R_plane diag(tanh(k_t h), tanh(k_t h), 1) -- a point slides
+    only when it is off the ground (the planar DCC of section 3.1, flat ground,
+    R_plane = I). ``relaxed``: p' = u_p and eq. (102) is added instead.
+    """
+    if kind == "tanh":
+        scale = ca.tanh(prm.planar_scaling * h)
+        return ca.vertcat(scale * u_p[0], scale * u_p[1], u_p[2])
+    if kind == "relaxed":
+        return u_p
+    raise ValueError(f"unknown planar complementarity '{kind}' (expected one of {', '.join(PLANAR_KINDS)})")
+
+
+def planar_complementarity(kind: str, prm: ComplementarityParameters, p_dot, f):
+    """Eq. (102) for the relaxed variant: -eps_p <= diag(t^T p') t^T f <= eps_p; nothing for tanh."""
+    if kind == "tanh":
+        return None
+    if kind == "relaxed":
+        g = ca.vertcat(p_dot[0] * f[0], p_dot[1] * f[1])
+        return g, -prm.planar_epsilon * np.ones(2), prm.planar_epsilon * np.ones(2)
+    raise ValueError(f"unknown planar complementarity '{kind}'")
+
+
+def normal_residual(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot) -> np.ndarray:
+    """How far each point violates its normal complementarity inequality (0 where it holds), numerically."""
+    g, _, ub = normal_complementarity(kind, prm, ca.DM(h), ca.DM(f_n), ca.DM(h_dot), ca.DM(f_n_dot))
+    return np.maximum(np.asarray(ca.DM(g)).ravel() - ub, 0.0)
