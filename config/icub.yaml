@@ -55,6 +55,87 @@ dcc_planner:
       max_force_rate: 100.0
       # bound M_v on each contact-point control (eq. 50) [m/s]
       max_point_velocity: 1.0
+    limits:
+      # d_min: lateral distance of the left foot's mean point in the right foot's frame, no cross-steps (eq. 53) [m]
+      min_feet_distance: 0.1
+      # M_hf: bound on the feet's mean-point height difference (eq. 54) [m]
+      max_feet_height_difference: 0.05
+      # x_zmin: lowest CoM height (eq. 55) [m]
+      min_com_height: 0.35
+      # M_hw: bound on each angular-momentum component (eq. 56) [kg m^2/s]
+      max_angular_momentum: 1.0
+      # bound on each joint velocity u_s (the URDF's when lower) [rad/s]
+      max_joint_velocity: 2.0
+      # bound on each base linear velocity component v_B [m/s]
+      max_base_velocity: 1.0
+      # bound on each quaternion-rate component u_rho [1/s]
+      max_quaternion_rate: 2.0
+    weights:
+      # Gamma_p: mean contact point towards its target (eq. 57) [1/m^2]
+      contact_centroid: 100.0
+      # Gamma_Gh^p: linear momentum towards m x'* (eq. 58)
+      com_velocity: 1.0
+      # per-axis weights W_v of eq. (58): along the direction of travel, across it, vertical
+      com_velocity_axes: [10.0, 0.1, 1.0]
+      # Gamma_frame: orientation frame towards its desired orientation, quaternion distance (eq. 62)
+      frame_orientation: 90.0
+      # the frame weight grows as exp(growth t/T) along the horizon, as in the authors' code
+      frame_orientation_growth: 1.0
+      # Gamma_regu_rho: u_rho towards zero (eq. 63)
+      base_quaternion_rate: 50.0
+      # Gamma_regf: each force near 1/n_p of its foot's total (eq. 64) [1/N^2]
+      force_distribution: 0.001
+      # Gamma_regs: s' + K_s (s - s*) towards zero (eq. 65)
+      joint_regularization: 1.0
+      # K_s of eq. (65) [1/s]
+      joint_posture_gain: 1.0
+      # Gamma_swing: planar point motion only at swing height (eq. 66)
+      swing: 1000.0
+      # Gamma_yaw: both feet towards the goal yaw (eq. 61)
+      foot_yaw: 2000.0
+      # Gamma_regu_p: contact-point controls towards zero (eq. 67)
+      point_velocity: 1.0
+      # Gamma_regu_f: force-rate controls towards zero (eq. 68)
+      force_rate: 0.0001
+    targets:
+      # h*: desired swing height of the contact points (eq. 66) [m]
+      swing_height: 0.02
+      # |x'*|: desired CoM speed towards the target (eq. 58) [m/s]
+      com_speed: 0.1
+      # how far ahead of the current mean contact point its target is put, towards the goal, each cycle [m]
+      target_step: 0.15
+      # within this distance of the goal the desired CoM speed falls linearly to zero [m]
+      slow_down_distance: 0.2
+    solver:
+      # Ipopt tol
+      tolerance: 0.001
+      # Ipopt constr_viol_tol
+      constraint_tolerance: 0.0001
+      # Ipopt max_iter per solve
+      max_iterations: 300
+      # Ipopt max_cpu_time per solve [s]
+      max_cpu_time: 60.0
+      # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
+      hessian: gauss-newton
+      # structured: one interval's derivatives compiled to C and assembled; casadi: CasADi differentiates the whole horizon (virtual machine) (structured | casadi)
+      derivatives: structured
+      # Ipopt's sparse linear solver (mumps)
+      linear_solver: mumps
+      # Ipopt print_level
+      print_level: 0
+      # warm-start each cycle from the previous solution, shifted
+      warm_start: true
+    walk:
+      # knots the horizon advances per cycle
+      advance_knots: 2
+      # mean contact point within this distance of the goal [m]
+      goal_tolerance: 0.05
+      # feet yaw within this of the goal yaw [rad]
+      yaw_tolerance: 0.1
+      # cycles before giving up
+      max_cycles: 200
+      # cycles within tolerance, at rest, that count as reached
+      settle_cycles: 3
     toy:
       # mass m [kg]
       mass: 0.2

@@ -45,8 +45,11 @@ class CompileStats:
 
 
 def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
-                      verbose: bool = False) -> list[ca.Function]:
-    """The same functions, loaded from a compiled shared library (built once, then cached)."""
+                      verbose: bool = False, return_path: bool = False):
+    """The same functions, loaded from a compiled shared library (built once, then cached).
+
+    With ``return_path`` the library's path is returned instead (for ``nlpsol(name, "ipopt", path)``).
+    """
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC or install gcc)")
@@ -80,4 +83,6 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
         CompileStats.compiled += 1
         if verbose:
             print(f"compiled {name} in {time.perf_counter() - t1:.1f} s -> {lib}")
+    if return_path:
+        return str(lib)
     return [ca.external(f.name(), str(lib)) for f in functions]

@@ -131,7 +131,7 @@ def planar_complementarity(kind: str, prm: ComplementarityParameters, p_dot, f):
         return None
     if kind == "relaxed":
         g = ca.vertcat(p_dot[0] * f[0], p_dot[1] * f[1])
-        return g, -prm.planar_epsilon * np.ones(2), prm.planar_epsilon * np.ones(2)
+        return g, -prm.planar_epsilon * ca.DM.ones(2), prm.planar_epsilon * ca.DM.ones(2)
     raise ValueError(f"unknown planar complementarity '{kind}'")
 
 

@@ -122,9 +122,95 @@ class ContactSettings:
                                       unit="m/s", lo=0.0, hi=100.0)
 
 
-# Other groups (the whole-body problem's limits, weights and targets, the
-# solver, the walk and the node) join this schema with the issues that use
-# them; the toy problem's settings follow.
+@dataclass(frozen=True)
+class LimitSettings:
+    """Whole-motion constraints and joint limits (eqs. 53-56, 72-75)."""
+
+    min_feet_distance: float = param(0.10, "d_min: lateral distance of the left foot's mean point in the "
+                                     "right foot's frame, no cross-steps (eq. 53)", unit="m", lo=0.0, hi=1.0)
+    max_feet_height_difference: float = param(0.05, "M_hf: bound on the feet's mean-point height "
+                                              "difference (eq. 54)", unit="m", lo=0.0, hi=1.0)
+    min_com_height: float = param(0.35, "x_zmin: lowest CoM height (eq. 55)", unit="m", lo=0.0, hi=3.0)
+    max_angular_momentum: float = param(1.0, "M_hw: bound on each angular-momentum component (eq. 56)",
+                                        unit="kg m^2/s", lo=0.0, hi=1e3)
+    max_joint_velocity: float = param(2.0, "bound on each joint velocity u_s (the URDF's when lower)",
+                                      unit="rad/s", lo=0.0, hi=100.0)
+    max_base_velocity: float = param(1.0, "bound on each base linear velocity component v_B",
+                                     unit="m/s", lo=0.0, hi=10.0)
+    max_quaternion_rate: float = param(2.0, "bound on each quaternion-rate component u_rho", unit="1/s",
+                                       lo=0.0, hi=100.0)
+
+
+@dataclass(frozen=True)
+class WeightSettings:
+    """Weights w of the cost (69); each term's equation in its description."""
+
+    contact_centroid: float = param(100.0, "Gamma_p: mean contact point towards its target (eq. 57)",
+                                    unit="1/m^2", lo=0.0, hi=1e6)
+    com_velocity: float = param(1.0, "Gamma_Gh^p: linear momentum towards m x'* (eq. 58)", lo=0.0, hi=1e6)
+    com_velocity_axes: list = param([10.0, 0.1, 1.0], "per-axis weights W_v of eq. (58): along the "
+                                    "direction of travel, across it, vertical", lo=0.0, hi=1e6, length=3)
+    frame_orientation: float = param(90.0, "Gamma_frame: orientation frame towards its desired "
+                                     "orientation, quaternion distance (eq. 62)", lo=0.0, hi=1e6)
+    frame_orientation_growth: float = param(1.0, "the frame weight grows as exp(growth t/T) along the "
+                                            "horizon, as in the authors' code", lo=0.0, hi=10.0)
+    base_quaternion_rate: float = param(50.0, "Gamma_regu_rho: u_rho towards zero (eq. 63)", lo=0.0, hi=1e6)
+    force_distribution: float = param(1e-3, "Gamma_regf: each force near 1/n_p of its foot's total "
+                                      "(eq. 64)", unit="1/N^2", lo=0.0, hi=1e6)
+    joint_regularization: float = param(1.0, "Gamma_regs: s' + K_s (s - s*) towards zero (eq. 65)",
+                                        lo=0.0, hi=1e6)
+    joint_posture_gain: float = param(1.0, "K_s of eq. (65)", unit="1/s", lo=0.0, hi=1e3)
+    swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
+                         lo=0.0, hi=1e7)
+    foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
+    point_velocity: float = param(1.0, "Gamma_regu_p: contact-point controls towards zero (eq. 67)",
+                                  lo=0.0, hi=1e6)
+    force_rate: float = param(1e-4, "Gamma_regu_f: force-rate controls towards zero (eq. 68)",
+                              lo=0.0, hi=1e6)
+
+
+@dataclass(frozen=True)
+class TargetSettings:
+    """References of the tasks and how the receding horizon moves them."""
+
+    swing_height: float = param(0.02, "h*: desired swing height of the contact points (eq. 66)", unit="m",
+                                lo=0.0, hi=0.5)
+    com_speed: float = param(0.1, "|x'*|: desired CoM speed towards the target (eq. 58)", unit="m/s",
+                             lo=0.0, hi=2.0)
+    target_step: float = param(0.15, "how far ahead of the current mean contact point its target is "
+                               "put, towards the goal, each cycle", unit="m", lo=0.0, hi=2.0)
+    slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
+                                      "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Ipopt, as the authors ran it (formulation.md, practical notes)."""
+
+    tolerance: float = param(1e-3, "Ipopt tol", lo=1e-12, hi=1.0)
+    constraint_tolerance: float = param(1e-4, "Ipopt constr_viol_tol", lo=1e-12, hi=1.0)
+    max_iterations: int = param(300, "Ipopt max_iter per solve", lo=1, hi=100000)
+    max_cpu_time: float = param(60.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
+    hessian: str = param("gauss-newton", "Hessian of the Lagrangian (structured_nlp.py)",
+                         choices=("gauss-newton", "exact", "limited-memory"))
+    derivatives: str = param("structured", "structured: one interval's derivatives compiled to C and "
+                             "assembled; casadi: CasADi differentiates the whole horizon (virtual machine)",
+                             choices=("structured", "casadi"))
+    linear_solver: str = param("mumps", "Ipopt's sparse linear solver", choices=("mumps",))
+    print_level: int = param(0, "Ipopt print_level", lo=0, hi=12)
+    warm_start: bool = param(True, "warm-start each cycle from the previous solution, shifted")
+
+
+@dataclass(frozen=True)
+class WalkSettings:
+    """The receding-horizon loop and when a goal counts as reached."""
+
+    advance_knots: int = param(2, "knots the horizon advances per cycle", lo=1, hi=50)
+    goal_tolerance: float = param(0.05, "mean contact point within this distance of the goal", unit="m",
+                                  lo=0.0, hi=10.0)
+    yaw_tolerance: float = param(0.1, "feet yaw within this of the goal yaw", unit="rad", lo=0.0, hi=3.2)
+    max_cycles: int = param(200, "cycles before giving up", lo=1, hi=100000)
+    settle_cycles: int = param(3, "cycles within tolerance, at rest, that count as reached", lo=1, hi=100)
 
 
 @dataclass(frozen=True)
@@ -149,6 +235,11 @@ class Settings:
     robot: RobotSettings = field(default_factory=RobotSettings)
     horizon: HorizonSettings = field(default_factory=HorizonSettings)
     contact: ContactSettings = field(default_factory=ContactSettings)
+    limits: LimitSettings = field(default_factory=LimitSettings)
+    weights: WeightSettings = field(default_factory=WeightSettings)
+    targets: TargetSettings = field(default_factory=TargetSettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    walk: WalkSettings = field(default_factory=WalkSettings)
     toy: ToySettings = field(default_factory=ToySettings)
 
     def replace(self, **dotted: Any) -> "Settings":

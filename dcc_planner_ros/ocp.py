@@ -1,0 +1,451 @@
+"""The whole-body DCC optimal control problem of the report's section 3 (eqs. 23-76).
+
+Read with ``formulation.md``. State chi and control U (76)::
+
+    chi = ({f_i, p_i} for every contact point, h (6), x (3), p_B (3), rho_B (4), s (n))
+    U   = ({u_f_i, u_p_i} for every contact point, v_B (3), u_rho (4), u_s (n))
+
+Multiple shooting with forward Euler over N intervals of dt. The decision
+vector is ``[chi_0, U_0, chi_1, U_1, ..., chi_{N-1}, U_{N-1}, chi_N]`` and the
+constraints come in N equal blocks, one per interval, so a solution (primal
+and dual) shifts by whole blocks for the next receding-horizon cycle.
+No contact sequence, footstep or timing enters: steps come out of the
+complementarity constraints and the costs.
+
+The builder reads top to bottom as the report: layout, dynamics (37)-(43),
+equalities (44)-(47), inequalities (48)-(52) with the normal and planar
+complementarity, whole-motion constraints (53)-(56), costs (57)-(68), bounds,
+solver.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .complementarity import (FLAT, ComplementarityParameters, normal_complementarity, normal_rates,
+                              planar_complementarity, planar_velocity)
+from .robot_model import RobotModel
+from .settings import Settings
+from .symbolic_model import SymbolicModel, quat_rate_map, rotation_from_quat
+
+GRAVITY = np.array([0.0, 0.0, -9.81])  # g_vec [m/s^2]
+
+
+# ============================================================================ layout
+class Layout:
+    """Named slices of a flat vector (one knot's state or control)."""
+
+    def __init__(self):
+        self.size = 0
+        self.slices: dict[str, slice] = {}
+        self.shapes: dict[str, tuple] = {}
+
+    def add(self, name: str, rows: int, cols: int = 1) -> None:
+        self.slices[name] = slice(self.size, self.size + rows * cols)
+        self.shapes[name] = (rows, cols)
+        self.size += rows * cols
+
+    def get(self, vec, name):
+        """The block, reshaped column-major to its (rows, cols)."""
+        rows, cols = self.shapes[name]
+        block = vec[self.slices[name]]
+        return ca.reshape(block, rows, cols) if cols > 1 else block
+
+    def get_np(self, vec: np.ndarray, name: str) -> np.ndarray:
+        rows, cols = self.shapes[name]
+        block = np.asarray(vec)[..., self.slices[name]]
+        return block.reshape(block.shape[:-1] + (cols, rows)).swapaxes(-1, -2) if cols > 1 else block
+
+    def set_np(self, vec: np.ndarray, name: str, value) -> None:
+        rows, cols = self.shapes[name]
+        value = np.asarray(value, dtype=float)
+        vec[self.slices[name]] = value.T.ravel() if cols > 1 else value.ravel()
+
+
+@dataclass
+class References:
+    """What the tasks track in one solve (the NLP's parameters)."""
+
+    centroid_target: np.ndarray      # p* (x, y) of the mean contact point, eq. (57) [m]
+    foot_yaw: float                  # gamma* of eq. (59)-(61) [rad]
+    com_velocity: np.ndarray         # x'* (3), eq. (58) [m/s]
+    travel_yaw: float                # direction of the W_v axes of eq. (58) [rad]
+    frame_rotation: np.ndarray       # I R*_frame (3x3), eq. (62)
+    relaxation: float = 1.0          # scale of the complementarity relaxations (1 = as configured)
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
+                               self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
+                               np.asarray(self.frame_rotation).T.ravel(), [self.relaxation]])
+
+
+N_REFERENCE = 2 + 2 + 3 + 2 + 9 + 1
+
+
+@dataclass
+class Solution:
+    """A solved horizon: states at knots 0..N, controls on intervals 0..N-1, and the solver's word."""
+
+    w: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    X: np.ndarray         # (N+1, nx)
+    U: np.ndarray         # (N, nu)
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    cost: float
+    constraint_violation: float
+    extra: dict = field(default_factory=dict)
+
+
+# ============================================================================ the problem
+class DCCProblem:
+    """The NLP of eq. (69)-(76), built once; ``solve`` takes the initial state and references."""
+
+    def __init__(self, robot: RobotModel, settings: Settings, symbolic: SymbolicModel | None = None,
+                 graph: str = "sx"):
+        t_build = time.perf_counter()
+        self.graph = graph
+        self.robot, self.settings = robot, settings
+        self.sym = symbolic or SymbolicModel(robot)
+        self.N, self.dt = settings.horizon.knots, settings.horizon.dt
+        self.nc = len(robot.contact_points)
+        self.n = robot.n_joints
+        self.prm = ComplementarityParameters.from_settings(settings.contact)
+        self.normal_kind, self.planar_kind = settings.contact.normal, settings.contact.planar
+        self._feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
+                            for foot in ("left", "right")}
+
+        # ---- layout (76)
+        X, U = Layout(), Layout()
+        X.add("f", 3, self.nc)      # contact forces f_i, world [N]
+        X.add("p", 3, self.nc)      # contact points p_i, world [m]
+        X.add("h", 6)               # centroidal momentum (h^p, h^w) [kg m/s, kg m^2/s]
+        X.add("com", 3)             # CoM x [m]
+        X.add("p_B", 3)             # base position [m]
+        X.add("rho", 4)             # base quaternion (w, x, y, z)
+        X.add("s", self.n)          # joint positions [rad]
+        U.add("u_f", 3, self.nc)    # force rates [N/s]
+        U.add("u_p", 3, self.nc)    # contact-point velocity controls [m/s]
+        U.add("v_B", 3)             # base linear velocity, base frame [m/s]
+        U.add("u_rho", 4)           # quaternion rate [1/s]
+        U.add("u_s", self.n)        # joint velocities [rad/s]
+        self.X, self.U = X, U
+        self.nx, self.nu = X.size, U.size
+
+        self._build_functions()
+        self._build_nlp()
+        self.build_time_s = time.perf_counter() - t_build
+
+    # ------------------------------------------------------------------ per-knot expressions
+    def _build_functions(self) -> None:
+        X, U, sym, robot = self.X, self.U, self.sym, self.robot
+        cfg, lim, wts, tgt = self.settings, self.settings.limits, self.settings.weights, self.settings.targets
+        m = robot.mass
+        x = ca.SX.sym("chi", self.nx)
+        u = ca.SX.sym("U", self.nu)
+        x_next = ca.SX.sym("chi_next", self.nx)
+        ref = ca.SX.sym("ref", N_REFERENCE)
+        w_frame = ca.SX.sym("w_frame")  # the frame weight at this knot (it grows along the horizon)
+
+        f, p = X.get(x, "f"), X.get(x, "p")
+        h, com, p_B, rho, s = (X.get(x, k) for k in ("h", "com", "p_B", "rho", "s"))
+        u_f, u_p = U.get(u, "u_f"), U.get(u, "u_p")
+        v_B, u_rho, u_s = (U.get(u, k) for k in ("v_B", "u_rho", "u_s"))
+
+        # ---- dynamics (37)-(43)
+        p_dot = ca.horzcat(*[planar_velocity(self.planar_kind, self.prm, FLAT.height(p[:, i]), u_p[:, i])
+                             for i in range(self.nc)])                                    # (38), (30)-(31)
+        force = ca.sum2(f)
+        torque = sum(ca.cross(p[:, i] - com, f[:, i]) for i in range(self.nc))
+        h_dot = ca.vertcat(m * ca.DM(GRAVITY) + force, torque)                             # (39)
+        com_dot = h[0:3] / m                                                               # (40)
+        p_B_dot = rotation_from_quat(rho) @ v_B                                            # (41)
+        chi_dot = ca.vertcat(ca.vec(u_f), ca.vec(p_dot), h_dot, com_dot, p_B_dot, u_rho, u_s)  # (37),(42),(43)
+        self.dynamics = ca.Function("dynamics", [x, u], [chi_dot], ["chi", "U"], ["chi_dot"])
+
+        # ---- equalities at a knot (44), (45), (47)
+        p_fk = sym.contact_positions(p_B, rho, s)
+        eq_knot = ca.vertcat(ca.vec(p - p_fk),                                             # (44)
+                             com - sym.com(p_B, rho, s),                                   # (45)
+                             ca.sumsqr(rho) - 1)                                           # (47)
+        # ---- inequalities at a knot: friction cone (49), whole-motion (53)-(56)
+        mu = cfg.contact.friction_coefficient
+        cone = ca.vertcat(*[mu ** 2 * f[2, i] ** 2 - f[0, i] ** 2 - f[1, i] ** 2
+                            for i in range(self.nc)])                                      # (49) >= 0
+        p_left = ca.sum2(p[:, self._feet_index["left"]]) / len(self._feet_index["left"])
+        p_right = ca.sum2(p[:, self._feet_index["right"]]) / len(self._feet_index["right"])
+        feet = sym.feet(p_B, rho, s)
+        R_left, R_right = feet[1], feet[3]
+        lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
+        height_diff = p_left[2] - p_right[2]                                               # (54)
+        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6])                 # (49),(53)-(56)
+        self._ineq_knot_bounds = (
+            np.concatenate([np.zeros(self.nc), [lim.min_feet_distance, -lim.max_feet_height_difference,
+                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3)]),
+            np.concatenate([np.full(self.nc, np.inf), [np.inf, lim.max_feet_height_difference, np.inf],
+                            lim.max_angular_momentum * np.ones(3)]))
+
+        # ---- constraints on an interval: momentum (46), normal and planar complementarity
+        omega_B = 2 * quat_rate_map(rho) @ u_rho                                           # (36)
+        nu = ca.vertcat(v_B, omega_B, u_s)
+        h_cmm = sym.centroidal_momentum(p_B, rho, s, nu)
+        eq_interval = h[3:6] - h_cmm[3:6]                                                  # (46)
+        # The relaxations are scaled by ref[-1] (1 = the configured values): a continuation from a
+        # looser contact model towards the configured one, used for cold starts (see solve).
+        relax = ref[N_REFERENCE - 1]
+        prm = self.prm
+        prm_relaxed = ComplementarityParameters(
+            prm.dcc_gain, relax * prm.dcc_epsilon, prm.hyperbolic_scaling / relax, prm.hyperbolic_gain,
+            relax * prm.classical_epsilon, prm.max_force_rate, prm.planar_scaling, relax * prm.planar_epsilon)
+        comp = []
+        for i in range(self.nc):
+            hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p[:, i], f[:, i], p_dot[:, i], u_f[:, i])
+            g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
+            comp.append(g - ub)                                                            # (9), (14), (21)
+            planar = planar_complementarity(self.planar_kind, prm_relaxed, p_dot[:, i], f[:, i])
+            if planar is not None:                                                         # (102)
+                comp += [planar[0] - planar[2], planar[1] - planar[0]]
+        comp = ca.vertcat(*comp)
+        self._comp_bounds = (np.full(comp.numel(), -np.inf), np.zeros(comp.numel()))
+
+        # ---- costs (57)-(68): each term is 1/2 w |r|^2 of a residual r, at the interval's control
+        #      and its end state, so the cost is 1/2 |r|^2 of the stacked weighted residuals (and
+        #      J_r^T J_r is its Gauss-Newton Hessian)
+        fn = x_next
+        f1, p1 = X.get(fn, "f"), X.get(fn, "p")
+        h1, s1 = X.get(fn, "h"), X.get(fn, "s")
+        p_B1, rho1 = X.get(fn, "p_B"), X.get(fn, "rho")
+        target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
+        xdot_ref, tr_c, tr_s = ref[4:7], ref[7], ref[8]
+        R_ref = ca.reshape(ref[9:18], 3, 3)
+        centroid = ca.sum2(p1) / self.nc
+        r_p = centroid[0:2] - target                                                        # (57)
+        R_travel = ca.vertcat(ca.horzcat(tr_c, -tr_s, 0), ca.horzcat(tr_s, tr_c, 0), ca.horzcat(0, 0, 1))
+        r_hp = ca.sqrt(ca.DM(wts.com_velocity_axes)) * (R_travel.T @ (h1[0:3] - m * xdot_ref))  # (58)
+        R_err = R_ref.T @ sym.frame_rotation(p_B1, rho1, s1)
+        q_w = 0.5 * ca.sqrt(ca.fmax(1 + ca.trace(R_err), 1e-9))
+        q_v = ca.vertcat(R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]) / (4 * q_w)
+        r_frame = ca.vertcat(q_w - 1, q_v)                                                  # (62): quat(R~) - I_q
+        r_rho = u_rho                                                                       # (63), u_rho* = 0
+        r_f = []
+        for idx in self._feet_index.values():
+            total = ca.sum2(f1[:, idx])
+            r_f += [f1[:, i] - total / len(idx) for i in idx]                              # (64), alpha = 1/n_p
+        r_f = ca.vertcat(*r_f)
+        posture = ca.DM(robot.settings.posture)
+        r_s = u_s + wts.joint_posture_gain * (s1 - posture)                                 # (65)
+        r_swing = ca.vertcat(*[(p[2, i] - tgt.swing_height) * u_p[0:2, i] for i in range(self.nc)])  # (66)
+        feet1 = sym.feet(p_B1, rho1, s1)
+        r_yaw = []
+        for R in (feet1[1], feet1[3]):
+            l_o, l_perp = R[0:2, 0], R[0:2, 1]
+            r_yaw += [-yaw_s * l_o[0] + yaw_c * l_o[1], yaw_c * l_perp[0] + yaw_s * l_perp[1]]  # (61)
+        r_yaw = ca.vertcat(*r_yaw)
+        r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
+        r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
+        residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
+                     (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
+                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
+                     (wts.point_velocity, r_up), (wts.force_rate, r_uf)]
+        self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
+                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate"]
+        terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
+        r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
+
+        # ---- one interval: dynamics residual (Euler), constraints, cost
+        defect = x_next - (x + self.dt * chi_dot)
+        eq_next = ca.substitute(eq_knot, x, x_next)
+        ineq_next = ca.substitute(ineq_knot, x, x_next)
+        g = ca.vertcat(defect, eq_next, eq_interval, ineq_next, comp)
+        self.interval = ca.Function("interval", [x, u, x_next, ref, w_frame], [g, sum(terms)],
+                                    ["chi", "U", "chi_next", "ref", "w_frame"], ["g", "cost"])
+        self.cost_terms = ca.Function("cost_terms", [x, u, x_next, ref, w_frame], [ca.vertcat(*terms)])
+        n_eq = self.nx + eq_knot.numel() + eq_interval.numel()
+        lb = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[0], self._comp_bounds[0]])
+        ub = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[1], self._comp_bounds[1]])
+        self.g_block_lb, self.g_block_ub = lb, ub
+        self.n_g_block = g.numel()
+        self.g_slices = {"defect": slice(0, self.nx),
+                         "kinematics": slice(self.nx, self.nx + eq_knot.numel()),
+                         "momentum": slice(self.nx + eq_knot.numel(), n_eq),
+                         "ineq": slice(n_eq, n_eq + ineq_knot.numel()),
+                         "complementarity": slice(n_eq + ineq_knot.numel(), g.numel())}
+        self.knot_kinematics = ca.Function("knot_kinematics", [x], [eq_knot])
+        # the pieces the structured NLP differentiates (structured_nlp.py)
+        self.residual = ca.Function("residual", [x, u, x_next, ref, w_frame], [r_all])
+        cheap = ca.vertcat(defect, ca.sumsqr(X.get(x_next, "rho")) - 1, ineq_next[0:self.nc], comp)
+        n_kin = eq_knot.numel() - 1
+        self.cheap_rows = np.concatenate([np.arange(self.nx), [self.nx + n_kin],
+                                          self.g_slices["ineq"].start + np.arange(self.nc),
+                                          np.arange(self.g_slices["complementarity"].start, g.numel())])
+        self.cheap_constraints = ca.Function("cheap", [x, u, x_next, ref, w_frame], [cheap])
+
+    # ------------------------------------------------------------------ the NLP
+    def _build_nlp(self) -> None:
+        N, nx, nu = self.N, self.nx, self.nu
+        step = nx + nu
+        self.n_w = N * step + nx
+        growth = self.settings.weights.frame_orientation_growth
+        w_frame = self.settings.weights.frame_orientation * np.exp(growth * np.arange(1, N + 1) / N)
+        self.frame_weights = w_frame
+        if self.graph == "sx":
+            # one SX expression graph for the whole horizon: fastest to evaluate in CasADi's VM
+            w = ca.SX.sym("w", self.n_w)
+            ref = ca.SX.sym("ref", N_REFERENCE)
+            gs, cost = [], 0
+            for k in range(N):
+                o = k * step
+                gk, ck = self.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], ref, w_frame[k])
+                gs.append(gk)
+                cost += ck
+        else:
+            # an MX graph calling one mapped SX function: derivatives exist once per interval
+            w = ca.MX.sym("w", self.n_w)
+            ref = ca.MX.sym("ref", N_REFERENCE)
+            blocks = ca.reshape(w[:N * step], step, N)
+            Xk1 = ca.horzcat(blocks[:nx, 1:], w[N * step:])
+            G, C = self.interval.map(N, "serial")(blocks[:nx, :], blocks[nx:, :], Xk1, ca.repmat(ref, 1, N),
+                                                  ca.DM(w_frame).T)
+            gs, cost = [ca.vec(G)], ca.sum2(C)
+        nlp = {"x": w, "p": ref, "f": cost, "g": ca.vertcat(*gs)}
+        self.lbg = np.tile(self.g_block_lb, N)
+        self.ubg = np.tile(self.g_block_ub, N)
+        s = self.settings.solver
+        opts = {"print_time": False, "ipopt": {
+            "tol": s.tolerance, "constr_viol_tol": s.constraint_tolerance, "max_iter": s.max_iterations,
+            "max_cpu_time": s.max_cpu_time, "print_level": s.print_level, "sb": "yes",
+            "linear_solver": s.linear_solver, "hessian_approximation": s.hessian,
+            **self._mu_options(), "print_timing_statistics": "yes" if s.print_level >= 5 else "no"}}
+        self._opts = opts
+        t0 = time.perf_counter()
+        if s.derivatives == "structured":
+            from .structured_nlp import compiled_nlp_library
+            hess = s.hessian
+            library = compiled_nlp_library(self, hess)
+            if hess == "gauss-newton":
+                opts["ipopt"]["hessian_approximation"] = "exact"  # Ipopt calls our nlp_hess_l
+            source = library
+        else:
+            if s.hessian == "gauss-newton":
+                raise ValueError("solver.hessian gauss-newton needs solver.derivatives structured")
+            source = nlp
+        self.compile_time_s = time.perf_counter() - t0
+        self.solver = ca.nlpsol("dcc", "ipopt", source, opts)
+        if s.warm_start:
+            warm = {**opts, "ipopt": {**opts["ipopt"], "warm_start_init_point": "yes",
+                                      "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
+                                      "warm_start_slack_bound_push": 1e-6, "mu_init": 1e-4}}
+            self.warm_solver = ca.nlpsol("dcc_warm", "ipopt", source, warm)
+        else:
+            self.warm_solver = self.solver
+        self._bounds()
+
+    def _mu_options(self) -> dict:
+        import os
+        mode = os.environ.get("DCC_MU", "monotone")
+        if mode == "adaptive":
+            return {"mu_strategy": "adaptive", "mu_oracle": "probing"}
+        return {"mu_strategy": "monotone"}
+
+    def _bounds(self) -> None:
+        X, U, lim, c = self.X, self.U, self.settings.limits, self.settings.contact
+        xl, xu = np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
+        f_lo = np.full((3, self.nc), -np.inf)
+        f_lo[2, :] = 0.0                                                                   # (48) f_z >= 0
+        X.set_np(xl, "f", f_lo)
+        p_lo = np.full((3, self.nc), -np.inf)
+        p_lo[2, :] = 0.0                                                                   # (52) h(p) >= 0
+        X.set_np(xl, "p", p_lo)
+        X.set_np(xl, "s", self.robot.joint_lower)                                          # joint limits
+        X.set_np(xu, "s", self.robot.joint_upper)
+        ul, uu = np.full(self.nu, -np.inf), np.full(self.nu, np.inf)
+        U.set_np(ul, "u_f", -c.max_force_rate * np.ones((3, self.nc)))                   # (51)
+        U.set_np(uu, "u_f", c.max_force_rate * np.ones((3, self.nc)))
+        U.set_np(ul, "u_p", -c.max_point_velocity * np.ones((3, self.nc)))               # (50)
+        U.set_np(uu, "u_p", c.max_point_velocity * np.ones((3, self.nc)))
+        vmax = np.minimum(self.robot.joint_velocity_limit, lim.max_joint_velocity)
+        U.set_np(ul, "u_s", -vmax)
+        U.set_np(uu, "u_s", vmax)
+        U.set_np(ul, "v_B", -lim.max_base_velocity * np.ones(3))
+        U.set_np(uu, "v_B", lim.max_base_velocity * np.ones(3))
+        U.set_np(ul, "u_rho", -lim.max_quaternion_rate * np.ones(4))
+        U.set_np(uu, "u_rho", lim.max_quaternion_rate * np.ones(4))
+        self.x_lb, self.x_ub, self.u_lb, self.u_ub = xl, xu, ul, uu
+
+    def bounds(self, chi0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """lbx, ubx with the initial state fixed to chi0."""
+        lb = np.concatenate([np.concatenate([self.x_lb, self.u_lb])] * self.N + [self.x_lb])
+        ub = np.concatenate([np.concatenate([self.x_ub, self.u_ub])] * self.N + [self.x_ub])
+        lb[:self.nx] = chi0
+        ub[:self.nx] = chi0
+        return lb, ub
+
+    # ------------------------------------------------------------------ packing
+    def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """w from states (N+1, nx) and controls (N, nu)."""
+        parts = []
+        for k in range(self.N):
+            parts += [X[k], U[k]]
+        parts.append(X[self.N])
+        return np.concatenate(parts)
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States (N+1, nx) and controls (N, nu) from w."""
+        w = np.asarray(w).ravel()
+        step = self.nx + self.nu
+        X = np.array([w[k * step:k * step + self.nx] for k in range(self.N + 1)])
+        U = np.array([w[k * step + self.nx:(k + 1) * step] for k in range(self.N)])
+        return X, U
+
+    def shift(self, sol: Solution, knots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(w, lam_x, lam_g) of a solution shifted forward by `knots`, the tail held (warm start)."""
+        X, U = sol.X, sol.U
+        Xs = np.concatenate([X[knots:], np.repeat(X[-1:], knots, axis=0)])
+        Us = np.concatenate([U[knots:], np.repeat(U[-1:], knots, axis=0)])
+        step = self.nx + self.nu
+        lx = sol.lam_x
+        lx_blocks = [lx[k * step:(k + 1) * step] for k in range(self.N)]
+        lx_blocks = lx_blocks[knots:] + [lx_blocks[-1]] * knots
+        lam_x = np.concatenate(lx_blocks + [lx[self.N * step:]])
+        lam_x[:self.nx] = 0.0  # the new initial state's bound multipliers are recomputed
+        lg = sol.lam_g.reshape(self.N, self.n_g_block)
+        lam_g = np.concatenate([lg[knots:], np.repeat(lg[-1:], knots, axis=0)]).ravel()
+        return self.pack(Xs, Us), lam_x, lam_g
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
+              shift_knots: int = 0) -> Solution:
+        """Solve from initial state chi0; warm-started from `guess` shifted by `shift_knots`."""
+        lbx, ubx = self.bounds(chi0)
+        args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
+        solver = self.solver
+        if guess is not None:
+            w0, lam_x, lam_g = self.shift(guess, shift_knots) if shift_knots else (guess.w, guess.lam_x, guess.lam_g)
+            w0 = w0.copy()
+            w0[:self.nx] = chi0
+            args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
+            if self.settings.solver.warm_start:
+                solver = self.warm_solver
+        else:
+            X0 = np.repeat(chi0[None, :], self.N + 1, axis=0)
+            U0 = np.zeros((self.N, self.nu))
+            args["x0"] = self.pack(X0, U0)
+        t0 = time.perf_counter()
+        res = solver(**args)
+        dt = time.perf_counter() - t0
+        stats = solver.stats()
+        w = np.asarray(res["x"]).ravel()
+        g = np.asarray(res["g"]).ravel()
+        viol = float(max(np.max(self.lbg - g, initial=0), np.max(g - self.ubg, initial=0)))
+        X, U = self.unpack(w)
+        return Solution(w=w, lam_g=np.asarray(res["lam_g"]).ravel(), lam_x=np.asarray(res["lam_x"]).ravel(),
+                        X=X, U=U, success=bool(stats.get("success", False)),
+                        status=str(stats.get("return_status", "")), iterations=int(stats.get("iter_count", -1)),
+                        solve_time_s=dt, cost=float(res["f"]), constraint_violation=viol)

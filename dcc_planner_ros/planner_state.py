@@ -1,0 +1,64 @@
+"""The planner's state chi (eq. 76) from a robot configuration, and the standing start.
+
+The estimator gives joints and the floating base (q, nu); the planner's state
+also holds the contact points, CoM and centroidal momentum, which follow from
+the kinematics (eqs. 44-46), and the contact forces, which no sensor gives:
+they are carried over from the previous plan, or, at a standing start, the
+distribution that balances the weight (computed here, not typed in).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .ocp import GRAVITY, DCCProblem
+from .robot_model import quat_rate_map
+
+
+def standing_forces(problem: DCCProblem, points: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """Contact forces (3, n_c) that balance gravity with no moment about the CoM, nearest to equal shares.
+
+    min sum |f_i - m|g|/n_c e3|^2  s.t.  sum f_i = -m g,  sum (p_i - x) x f_i = 0   (eq. 39 with h' = 0)
+    """
+    nc, m = points.shape[1], problem.robot.mass
+    A = np.zeros((6, 3 * nc))
+    for i in range(nc):
+        A[0:3, 3 * i:3 * i + 3] = np.eye(3)
+        r = points[:, i] - com
+        A[3:6, 3 * i:3 * i + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+    b = np.concatenate([-m * GRAVITY, np.zeros(3)])
+    f_bar = np.tile([0.0, 0.0, m * 9.81 / nc], nc)
+    f = f_bar + A.T @ np.linalg.solve(A @ A.T, b - A @ f_bar)
+    return f.reshape(nc, 3).T
+
+
+def state_from_configuration(problem: DCCProblem, p_B, rho_B, s, nu=None, forces=None) -> np.ndarray:
+    """chi (eq. 76) from the base pose, joints, optional velocity nu = (v_B, omega_B, s') and forces."""
+    sym, X = problem.sym, problem.X
+    n = problem.n
+    nu = np.zeros(6 + n) if nu is None else np.asarray(nu, dtype=float)
+    p = np.asarray(sym.contact_positions(p_B, rho_B, s))
+    com = np.asarray(sym.com(p_B, rho_B, s)).ravel()
+    h = np.asarray(sym.centroidal_momentum(p_B, rho_B, s, nu)).ravel()
+    f = standing_forces(problem, p, com) if forces is None else np.asarray(forces, dtype=float)
+    chi = np.zeros(problem.nx)
+    X.set_np(chi, "f", f)
+    X.set_np(chi, "p", p)
+    X.set_np(chi, "h", h)
+    X.set_np(chi, "com", com)
+    X.set_np(chi, "p_B", p_B)
+    X.set_np(chi, "rho", rho_B)
+    X.set_np(chi, "s", s)
+    return chi
+
+
+def standing_state(problem: DCCProblem, yaw: float = 0.0, xy=(0.0, 0.0)) -> np.ndarray:
+    """chi of the robot standing at its posture, feet flat on the ground, weight balanced."""
+    q = problem.robot.standing_configuration(yaw=yaw, xy=xy)
+    p_B, rho_B, s = problem.robot.planner_state(q)
+    return state_from_configuration(problem, p_B, rho_B, s)
+
+
+def base_angular_velocity(rho: np.ndarray, u_rho: np.ndarray) -> np.ndarray:
+    """omega_B = 2 G(rho) u_rho, eq. (36)."""
+    return 2 * quat_rate_map(rho) @ u_rho
