@@ -76,7 +76,7 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
         cases.append({"name": name, "robot": robot_name, "n_joints": robot.n_joints,
                       "time_per_eval_us": per * 1e6, "instructions": instructions})
         if progress:
-            progress(len(cases), 6, name)
+            progress(len(cases), 7, name)
 
     mv, mj = values.map(batch), jacobians.map(batch)
     cv, cj = compiled_values.map(batch), compiled_jac.map(batch)
@@ -101,6 +101,14 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
             pin.computeJointJacobians(m, d, q)
 
     case("model: Jacobians (CoM, CMM dot, joints), Pinocchio", pinocchio_jacobians)
+    # the exact Hessian of the momentum constraint (46), lam^T h^w(q, nu): what derivative strategies avoid
+    lam = ca.SX.sym("lam", 3)
+    hess = ca.Function("momentum_hessian", [x, sym.nu, lam],
+                       [ca.hessian(ca.dot(lam, sym.momentum_expr[3:6]), ca.vertcat(x, sym.nu))[0]])
+    LAM = rng.normal(size=(3, batch))
+    mh = hess.map(batch)
+    case("model: exact Hessian of the momentum constraint (46), CasADi VM", lambda: mh(X, NU, LAM),
+         hess.n_instructions())
     ref_vm, ref_c, ref_pin = (cases[i]["time_per_eval_us"] for i in range(3))
     for c in cases[:3]:
         c["ratio_to_compiled"] = c["time_per_eval_us"] / ref_c

@@ -3,7 +3,8 @@
 import subprocess
 import sys
 
-CORE = ["settings", "robot_model", "symbolic_model", "model_check", "codegen", "progress", "bench"]
+CORE = ["settings", "robot_model", "symbolic_model", "model_check", "codegen", "progress", "bench",
+        "complementarity", "toy_problem", "toy_study", "ocp", "structured_nlp", "planner_state"]
 
 
 def test_core_modules_do_not_import_rclpy():

@@ -1,0 +1,90 @@
+"""The whole-body problem holds the robot standing: the first stage of formulation.md's checkable path."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from dcc_planner_ros.complementarity import ComplementarityParameters, normal_residual
+from dcc_planner_ros.ocp import GRAVITY, DCCProblem, References
+from dcc_planner_ros.planner_state import standing_state
+
+
+@pytest.fixture(scope="module")
+def problem(icub, icub_settings, icub_symbolic):
+    return DCCProblem(icub, icub_settings, icub_symbolic)
+
+
+@pytest.fixture(scope="module")
+def standing(problem, icub):
+    chi0 = standing_state(problem)
+    q = icub.standing_configuration()
+    R = icub.frame_placement(q, icub.settings.orientation_frame).rotation
+    refs = References(centroid_target=problem.X.get_np(chi0, "p")[:2].mean(axis=1), foot_yaw=0.0,
+                      com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=R)
+    return chi0, problem.solve(chi0, refs)
+
+
+def test_standing_start_forces_balance_gravity(problem, standing, icub):
+    chi0, _ = standing
+    f = problem.X.get_np(chi0, "f")
+    p = problem.X.get_np(chi0, "p")
+    com = problem.X.get_np(chi0, "com")
+    assert np.allclose(f.sum(axis=1), -icub.mass * GRAVITY, atol=1e-9)
+    torque = sum(np.cross(p[:, i] - com, f[:, i]) for i in range(p.shape[1]))
+    assert np.abs(torque).max() < 1e-9
+    assert np.abs(p[2]).max() < 1e-9 and (f[2] > 0).all()
+    # the CoM state is Pinocchio's CoM of the configuration
+    p_B, rho, s = (problem.X.get_np(chi0, k) for k in ("p_B", "rho", "s"))
+    assert np.allclose(com, icub.com(icub.pin_configuration(p_B, rho, s)), atol=1e-12)
+
+
+def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
+    chi0, sol = standing
+    assert sol.success, sol.status
+    X = problem.X
+    m, g = icub.mass, np.linalg.norm(GRAVITY)
+    prm = ComplementarityParameters.from_settings(icub_settings.contact)
+    mu = icub_settings.contact.friction_coefficient
+    for k, chi in enumerate(sol.X):
+        f, p = X.get_np(chi, "f"), X.get_np(chi, "p")
+        # forces carry the weight at every knot, both feet stay on the ground
+        assert abs(f[2].sum() - m * g) < 0.02 * m * g
+        assert np.abs(p[2]).max() < 1e-3
+        # inside the friction cone (49)
+        assert (np.hypot(f[0], f[1]) <= mu * f[2] + 1e-6).all()
+        # CoM state consistent with the joints (45), checked with numeric Pinocchio
+        q = icub.pin_configuration(*(X.get_np(chi, key) for key in ("p_B", "rho", "s")))
+        assert np.abs(X.get_np(chi, "com") - icub.com(q)).max() < 1e-4
+        # contact points on the feet (44), checked with numeric Pinocchio
+        assert np.abs(p.T - icub.contact_positions(q)).max() < 1e-4
+    # the chosen normal complementarity holds at every interval
+    for k in range(problem.N):
+        chi, u = sol.X[k], sol.U[k]
+        p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
+        u_f = problem.U.get_np(u, "u_f")
+        p_dot = np.asarray(problem.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
+        r = normal_residual(icub_settings.contact.normal, prm, p[2], f[2], p_dot[2], u_f[2])
+        assert r.max() <= icub_settings.solver.constraint_tolerance
+    # standing costs almost nothing: the CoM barely moves
+    com = np.array([X.get_np(chi, "com") for chi in sol.X])
+    assert np.abs(com - com[0]).max() < 5e-3
+
+
+def test_structured_jacobian_matches_casadi(problem, standing):
+    """The compiled, assembled Jacobian of the constraints equals CasADi's own, at a perturbed point."""
+    import casadi as ca
+    from dcc_planner_ros.structured_nlp import build_nlp_functions
+    chi0, sol = standing
+    funcs = {f.name(): f for f in build_nlp_functions(problem, "gauss-newton")}
+    rng = np.random.default_rng(0)
+    w = sol.w + 1e-3 * rng.normal(size=sol.w.size)
+    ref = np.concatenate([np.zeros(2), [1, 0], np.zeros(3), [1, 0], np.eye(3).ravel(), [1.0]])
+    g_s, J_s = funcs["nlp_jac_g"](w, ref)
+    wx = ca.SX.sym("w", problem.n_w)
+    step = problem.nx + problem.nu
+    g_expr = ca.vertcat(*[problem.interval(wx[k * step:k * step + problem.nx], wx[k * step + problem.nx:(k + 1) * step],
+                                           wx[(k + 1) * step:(k + 1) * step + problem.nx], ref,
+                                           problem.frame_weights[k])[0] for k in range(problem.N)])
+    J_ref = ca.Function("J", [wx], [ca.jacobian(g_expr, wx)])(w)
+    assert np.abs(np.asarray(g_s).ravel() - np.asarray(ca.Function("g", [wx], [g_expr])(w)).ravel()).max() < 1e-9
+    assert np.abs((J_s - J_ref).full()).max() < 1e-8
