@@ -52,13 +52,13 @@ dcc_planner:
       planar_epsilon: 0.005
       # bound M_f on each force-rate component (eq. 51) [N/s]
       max_force_rate: 318.4
-      # bound M_v on each contact-point control (eq. 50) [m/s]
-      max_point_velocity: 1.0
+      # bound M_v on the contact-point controls (x, y, z), eq. (50) [m/s]
+      max_point_velocity: [2.0, 2.0, 5.0]
     limits:
       # d_min: lateral distance of the left foot's mean point in the right foot's frame, no cross-steps (eq. 53) [m]
       min_feet_distance: 0.13
       # M_hf: bound on the feet's mean-point height difference (eq. 54) [m]
-      max_feet_height_difference: 0.05
+      max_feet_height_difference: 0.04
       # x_zmin: lowest CoM height (eq. 55) [m]
       min_com_height: 0.6
       # M_hw: bound on each angular-momentum component (eq. 56) [kg m^2/s]
@@ -83,9 +83,9 @@ dcc_planner:
       # Gamma_regu_rho: u_rho towards zero (eq. 63)
       base_quaternion_rate: 50.0
       # Gamma_regf: each force near 1/n_p of its foot's total (eq. 64) [1/N^2]
-      force_distribution: 0.001
+      force_distribution: 0.1
       # Gamma_regs: s' + K_s (s - s*) towards zero (eq. 65)
-      joint_regularization: 1.0
+      joint_regularization: 0.1
       # K_s of eq. (65) [1/s]
       joint_posture_gain: 1.0
       # Gamma_swing: planar point motion only at swing height (eq. 66)
@@ -120,10 +120,22 @@ dcc_planner:
       derivatives: structured
       # Ipopt's sparse linear solver (mumps)
       linear_solver: mumps
+      # Ipopt acceptable_tol: optimality accepted early, as the authors did (feasibility is never relaxed)
+      acceptable_tolerance: 1.0
+      # Ipopt acceptable_iter
+      acceptable_iterations: 2
       # Ipopt print_level
       print_level: 0
       # warm-start each cycle from the previous solution, shifted
       warm_start: true
+      # Ipopt warm_start_bound_push and mult/slack pushes (the authors' 1e-2 took 2-3x the iterations here)
+      warm_start_push: 1.0e-06
+      # Ipopt mu_init of warm-started solves
+      warm_start_mu: 0.0001
+      # initial guess of the first (cold) solve: the standing state at every knot with one foot's forces moved to the other, which breaks the left/right symmetry (no footstep position or timing is in it) (standing | unload-left | unload-right)
+      first_guess: unload-left
+      # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
+      cold_start_relaxations: [10.0, 3.0, 1.0]
     walk:
       # knots the horizon advances per cycle
       advance_knots: 2

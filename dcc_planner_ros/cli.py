@@ -83,6 +83,33 @@ def cmd_toy(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_walk(args) -> int:
+    from .receding_horizon import Goal
+    from .settings import load_robot_settings
+    from .walk import run_walk
+
+    settings = load_robot_settings(args.robot, args.params)
+    changes = {}
+    if args.complementarity:
+        changes["contact.normal"] = args.complementarity
+    if args.planar:
+        changes["contact.planar"] = args.planar
+    if args.max_cycles:
+        changes["walk.max_cycles"] = args.max_cycles
+    if changes:
+        settings = settings.replace(**changes)
+    out = Path(args.out)
+    print(f"walk: {settings.robot.name}, {settings.contact.normal}/{settings.contact.planar} complementarity, "
+          f"goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); building the problem ...", flush=True)
+    summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True))
+    print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m, "
+          f"yaw error {summary['final_yaw_error_rad']:.3f} rad after {summary['sim_time_s']:.1f} s, "
+          f"{len(summary['touchdowns'])} touchdowns, {summary['failed_solves']} failed solves, "
+          f"median solve {summary['solve_time_s']['median']:.2f} s")
+    print(f"wrote {out / 'summary.json'} and {out / 'walk.png'}")
+    return 0 if summary["reached"] else 1
+
+
 def cmd_bench(args) -> int:
     from .bench import format_table, run_bench
     from .progress import Progress
@@ -124,6 +151,20 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--params", help="params file (its toy and contact groups are used)")
     t.add_argument("--out", required=True, help="output folder for toy.json and toy.png")
     t.set_defaults(func=cmd_toy)
+
+    w = sub.add_parser("walk", help="closed-loop receding-horizon walk without ROS",
+                       description="The planner and a kinematic robot that follows its references, "
+                                   "from a standing start to a goal.")
+    w.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
+                   help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
+    w.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    w.add_argument("--complementarity", choices=["dcc", "hyperbolic", "classical"],
+                   help="normal complementarity variant (default: the params file's)")
+    w.add_argument("--planar", choices=["tanh", "relaxed"], help="planar complementarity variant")
+    w.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    w.add_argument("--max-cycles", type=int, help="cycles before giving up (default: the params file's)")
+    w.add_argument("--out", required=True, help="output folder for summary.json and walk.png")
+    w.set_defaults(func=cmd_walk)
 
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation)."))

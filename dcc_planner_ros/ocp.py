@@ -322,6 +322,12 @@ class DCCProblem:
             "tol": s.tolerance, "constr_viol_tol": s.constraint_tolerance, "max_iter": s.max_iterations,
             "max_cpu_time": s.max_cpu_time, "print_level": s.print_level, "sb": "yes",
             "linear_solver": s.linear_solver, "hessian_approximation": s.hessian,
+            "acceptable_tol": s.acceptable_tolerance, "acceptable_iter": s.acceptable_iterations,
+            "acceptable_constr_viol_tol": s.constraint_tolerance, "acceptable_compl_inf_tol": 1e-2,
+            # the authors' Ipopt options (their C++ planner): scaling, dual step, perturbations
+            "nlp_scaling_max_gradient": 100.0, "nlp_scaling_min_value": 1e-6, "dual_inf_tol": 1000.0,
+            "compl_inf_tol": 1e-2, "alpha_for_y": "dual-and-full", "required_infeasibility_reduction": 0.8,
+            "perturb_dec_fact": 0.1, "max_hessian_perturbation": 100.0, "fast_step_computation": "yes",
             **self._mu_options(), "print_timing_statistics": "yes" if s.print_level >= 5 else "no"}}
         self._opts = opts
         t0 = time.perf_counter()
@@ -339,9 +345,11 @@ class DCCProblem:
         self.compile_time_s = time.perf_counter() - t0
         self.solver = ca.nlpsol("dcc", "ipopt", source, opts)
         if s.warm_start:
+            push, mu0 = s.warm_start_push, s.warm_start_mu
             warm = {**opts, "ipopt": {**opts["ipopt"], "warm_start_init_point": "yes",
-                                      "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6,
-                                      "warm_start_slack_bound_push": 1e-6, "mu_init": 1e-4}}
+                                      "warm_start_bound_push": push, "warm_start_mult_bound_push": push,
+                                      "warm_start_slack_bound_push": push, "warm_start_bound_frac": push,
+                                      "warm_start_slack_bound_frac": push, "mu_init": mu0}}
             self.warm_solver = ca.nlpsol("dcc_warm", "ipopt", source, warm)
         else:
             self.warm_solver = self.solver
@@ -368,8 +376,9 @@ class DCCProblem:
         ul, uu = np.full(self.nu, -np.inf), np.full(self.nu, np.inf)
         U.set_np(ul, "u_f", -c.max_force_rate * np.ones((3, self.nc)))                   # (51)
         U.set_np(uu, "u_f", c.max_force_rate * np.ones((3, self.nc)))
-        U.set_np(ul, "u_p", -c.max_point_velocity * np.ones((3, self.nc)))               # (50)
-        U.set_np(uu, "u_p", c.max_point_velocity * np.ones((3, self.nc)))
+        M_v = np.repeat(np.asarray(c.max_point_velocity)[:, None], self.nc, axis=1)
+        U.set_np(ul, "u_p", -M_v)                                                          # (50)
+        U.set_np(uu, "u_p", M_v)
         vmax = np.minimum(self.robot.joint_velocity_limit, lim.max_joint_velocity)
         U.set_np(ul, "u_s", -vmax)
         U.set_np(uu, "u_s", vmax)

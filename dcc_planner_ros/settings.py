@@ -118,8 +118,8 @@ class ContactSettings:
                                   unit="N m/s", lo=0.0, hi=10.0)
     max_force_rate: float = param(100.0, "bound M_f on each force-rate component (eq. 51)", unit="N/s",
                                   lo=0.0, hi=1e6)
-    max_point_velocity: float = param(1.0, "bound M_v on each contact-point control (eq. 50)",
-                                      unit="m/s", lo=0.0, hi=100.0)
+    max_point_velocity: list = param([2.0, 2.0, 5.0], "bound M_v on the contact-point controls (x, y, z), "
+                                     "eq. (50)", unit="m/s", lo=0.0, hi=100.0, length=3)
 
 
 @dataclass(frozen=True)
@@ -128,10 +128,10 @@ class LimitSettings:
 
     min_feet_distance: float = param(0.10, "d_min: lateral distance of the left foot's mean point in the "
                                      "right foot's frame, no cross-steps (eq. 53)", unit="m", lo=0.0, hi=1.0)
-    max_feet_height_difference: float = param(0.05, "M_hf: bound on the feet's mean-point height "
+    max_feet_height_difference: float = param(0.04, "M_hf: bound on the feet's mean-point height "
                                               "difference (eq. 54)", unit="m", lo=0.0, hi=1.0)
-    min_com_height: float = param(0.35, "x_zmin: lowest CoM height (eq. 55)", unit="m", lo=0.0, hi=3.0)
-    max_angular_momentum: float = param(1.0, "M_hw: bound on each angular-momentum component (eq. 56)",
+    min_com_height: float = param(0.3, "x_zmin: lowest CoM height (eq. 55)", unit="m", lo=0.0, hi=3.0)
+    max_angular_momentum: float = param(10.0, "M_hw: bound on each angular-momentum component (eq. 56)",
                                         unit="kg m^2/s", lo=0.0, hi=1e3)
     max_joint_velocity: float = param(2.0, "bound on each joint velocity u_s (the URDF's when lower)",
                                       unit="rad/s", lo=0.0, hi=100.0)
@@ -155,9 +155,9 @@ class WeightSettings:
     frame_orientation_growth: float = param(1.0, "the frame weight grows as exp(growth t/T) along the "
                                             "horizon, as in the authors' code", lo=0.0, hi=10.0)
     base_quaternion_rate: float = param(50.0, "Gamma_regu_rho: u_rho towards zero (eq. 63)", lo=0.0, hi=1e6)
-    force_distribution: float = param(1e-3, "Gamma_regf: each force near 1/n_p of its foot's total "
+    force_distribution: float = param(0.1, "Gamma_regf: each force near 1/n_p of its foot's total "
                                       "(eq. 64)", unit="1/N^2", lo=0.0, hi=1e6)
-    joint_regularization: float = param(1.0, "Gamma_regs: s' + K_s (s - s*) towards zero (eq. 65)",
+    joint_regularization: float = param(0.1, "Gamma_regs: s' + K_s (s - s*) towards zero (eq. 65)",
                                         lo=0.0, hi=1e6)
     joint_posture_gain: float = param(1.0, "K_s of eq. (65)", unit="1/s", lo=0.0, hi=1e3)
     swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
@@ -197,8 +197,21 @@ class SolverSettings:
                              "assembled; casadi: CasADi differentiates the whole horizon (virtual machine)",
                              choices=("structured", "casadi"))
     linear_solver: str = param("mumps", "Ipopt's sparse linear solver", choices=("mumps",))
+    acceptable_tolerance: float = param(1.0, "Ipopt acceptable_tol: optimality accepted early, as the "
+                                        "authors did (feasibility is never relaxed)", lo=1e-12, hi=1e6)
+    acceptable_iterations: int = param(2, "Ipopt acceptable_iter", lo=0, hi=1000)
     print_level: int = param(0, "Ipopt print_level", lo=0, hi=12)
     warm_start: bool = param(True, "warm-start each cycle from the previous solution, shifted")
+    warm_start_push: float = param(1e-6, "Ipopt warm_start_bound_push and mult/slack pushes (the "
+                                   "authors' 1e-2 took 2-3x the iterations here)", lo=1e-12, hi=1.0)
+    warm_start_mu: float = param(1e-4, "Ipopt mu_init of warm-started solves", lo=1e-12, hi=10.0)
+    first_guess: str = param("unload-left", "initial guess of the first (cold) solve: the standing state "
+                             "at every knot with one foot's forces moved to the other, which breaks the "
+                             "left/right symmetry (no footstep position or timing is in it)",
+                             choices=("standing", "unload-left", "unload-right"))
+    cold_start_relaxations: list = param([10.0, 3.0, 1.0], "the cold solve is a continuation: solved with "
+                                         "the complementarity relaxations scaled by each factor in turn, "
+                                         "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
 
 
 @dataclass(frozen=True)

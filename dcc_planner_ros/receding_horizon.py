@@ -1,0 +1,179 @@
+"""The receding-horizon loop's core: references that move towards the goal, warm starts, checks.
+
+Used by ``dcc-planner walk`` (with a kinematic robot), and by the node and the
+replay tool. Each cycle: build the references from the current state and the
+goal, solve warm-started from the previous solution shifted by the knots
+advanced, and check the plan independently (numeric Pinocchio for the CoM and
+the contact points at every knot, the complementarity and friction residuals).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .complementarity import ComplementarityParameters, normal_residual
+from .ocp import DCCProblem, References, Solution
+from .robot_model import rotation_from_quat
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Where the mean contact point should end, and the feet's final yaw (world frame)."""
+
+    x: float
+    y: float
+    yaw: float
+
+
+def wrap_angle(a: float) -> float:
+    """a in (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def yaw_of(R: np.ndarray) -> float:
+    """Heading of a rotation's x axis seen from above."""
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+@dataclass
+class PlanCheck:
+    """Independent checks of one solve (every knot)."""
+
+    max_complementarity_residual: float
+    max_com_consistency_error: float
+    max_contact_point_error: float
+    max_friction_violation: float
+
+
+class RecedingHorizonPlanner:
+    """Plans one horizon per cycle from the current state, towards a goal."""
+
+    def __init__(self, problem: DCCProblem):
+        self.problem = problem
+        self.settings = problem.settings
+        self.robot = problem.robot
+        q = self.robot.standing_configuration()
+        # the orientation task's frame, relative to the feet's heading at the standing posture (eq. 62)
+        self._frame_standing = self.robot.frame_placement(q, self.robot.settings.orientation_frame).rotation
+        self.previous: Solution | None = None
+        self.prm = ComplementarityParameters.from_settings(self.settings.contact)
+
+    # ------------------------------------------------------------------ references
+    def feet_yaw(self, chi: np.ndarray) -> float:
+        """Mean heading of the two feet."""
+        sym, X = self.problem.sym, self.problem.X
+        feet = sym.feet(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), X.get_np(chi, "s"))
+        yl, yr = yaw_of(np.asarray(feet[1])), yaw_of(np.asarray(feet[3]))
+        return math.atan2(math.sin(yl) + math.sin(yr), math.cos(yl) + math.cos(yr))
+
+    def centroid(self, chi: np.ndarray) -> np.ndarray:
+        """Mean of all contact points (x, y)."""
+        return self.problem.X.get_np(chi, "p")[:2].mean(axis=1)
+
+    def goal_errors(self, chi: np.ndarray, goal: Goal) -> tuple[float, float]:
+        """(distance of the mean contact point to the goal, |feet yaw - goal yaw|)."""
+        d = float(np.linalg.norm(self.centroid(chi) - [goal.x, goal.y]))
+        return d, abs(wrap_angle(self.feet_yaw(chi) - goal.yaw))
+
+    def references(self, chi: np.ndarray, goal: Goal) -> References:
+        """The mean-contact-point target a bounded step ahead towards the goal; CoM velocity; yaw.
+
+        As the authors did, the target of the contact-point centroid (57) moves towards the
+        goal progressively: it is put at most ``targets.target_step`` ahead of the current
+        centroid. The desired CoM velocity (58) points at the goal and fades within
+        ``slow_down_distance``; the feet (61) and the orientation frame (62) turn towards the
+        goal yaw.
+        """
+        tgt = self.settings.targets
+        c = self.centroid(chi)
+        d = np.array([goal.x, goal.y]) - c
+        dist = float(np.linalg.norm(d))
+        direction = d / dist if dist > 1e-9 else np.zeros(2)
+        target = c + direction * min(tgt.target_step, dist)
+        speed = tgt.com_speed * min(1.0, dist / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
+        travel_yaw = math.atan2(direction[1], direction[0]) if dist > 1e-3 else goal.yaw
+        yaw = goal.yaw
+        Rz = rotation_from_quat(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
+        return References(centroid_target=target, foot_yaw=yaw,
+                          com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
+                          travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing)
+
+    # ------------------------------------------------------------------ solving
+    def _first_guess(self, chi0: np.ndarray) -> Solution:
+        """The cold start's guess: chi0 at every knot, one foot's forces moved to the other foot."""
+        P, X = self.problem, self.problem.X
+        g = chi0.copy()
+        mode = self.settings.solver.first_guess
+        if mode != "standing":
+            f = X.get_np(g, "f").copy()
+            unload = mode.split("-")[1]
+            idx_off = [i for i, cp in enumerate(self.robot.contact_points) if cp.foot == unload]
+            idx_on = [i for i, cp in enumerate(self.robot.contact_points) if cp.foot != unload]
+            total = f[:, idx_off].sum(axis=1)
+            f[:, idx_on] += total[:, None] / len(idx_on)
+            f[:, idx_off] = 0.0
+            X.set_np(g, "f", f)
+        Xg = np.repeat(g[None, :], P.N + 1, axis=0)
+        Ug = np.zeros((P.N, P.nu))
+        return Solution(w=P.pack(Xg, Ug), lam_g=np.zeros(P.N * P.n_g_block), lam_x=np.zeros(P.n_w),
+                        X=Xg, U=Ug, success=False, status="guess", iterations=0, solve_time_s=0.0,
+                        cost=0.0, constraint_violation=0.0)
+
+    def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
+        """One cycle's solve, warm-started from the previous one shifted by `shift_knots`."""
+        refs = self.references(chi, goal)
+        advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
+        if self.previous is None:
+            # cold start: a continuation on the complementarity relaxations, ending at the configured ones
+            guess, spent_s, spent_it = self._first_guess(chi), 0.0, 0
+            for factor in self.settings.solver.cold_start_relaxations[:-1]:
+                refs.relaxation = factor
+                guess = self.problem.solve(chi, refs, guess=guess)
+                spent_s += guess.solve_time_s
+                spent_it += guess.iterations
+            refs.relaxation = 1.0
+            sol = self.problem.solve(chi, refs, guess=guess)
+            sol.solve_time_s += spent_s
+            sol.iterations += spent_it
+        else:
+            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=advance)
+        if not sol.success and self.previous is not None:
+            # a failed warm start: retry cold from the shifted primal only (no duals)
+            retry = self.problem.solve(chi, refs, guess=Solution(
+                w=self.problem.shift(self.previous, advance)[0], lam_g=np.zeros_like(self.previous.lam_g),
+                lam_x=np.zeros_like(self.previous.lam_x), X=self.previous.X, U=self.previous.U,
+                success=False, status="", iterations=0, solve_time_s=0, cost=0, constraint_violation=0))
+            retry.solve_time_s += sol.solve_time_s
+            retry.iterations += sol.iterations
+            retry.extra["retried"] = True
+            sol = retry
+        sol.extra["references"] = refs
+        if sol.success:
+            self.previous = sol
+        return sol
+
+    # ------------------------------------------------------------------ independent checks
+    def check(self, sol: Solution) -> PlanCheck:
+        """Numeric Pinocchio and residuals at every knot of a plan."""
+        P, X, U, robot = self.problem, self.problem.X, self.problem.U, self.robot
+        com_err = point_err = 0.0
+        mu = self.settings.contact.friction_coefficient
+        friction = 0.0
+        for chi in sol.X:
+            q = robot.pin_configuration(X.get_np(chi, "p_B"), X.get_np(chi, "rho") / np.linalg.norm(X.get_np(chi, "rho")),
+                                        X.get_np(chi, "s"))
+            com_err = max(com_err, float(np.abs(X.get_np(chi, "com") - robot.com(q)).max()))
+            point_err = max(point_err, float(np.abs(X.get_np(chi, "p").T - robot.contact_positions(q)).max()))
+            f = X.get_np(chi, "f")
+            friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
+        comp = 0.0
+        for k in range(P.N):
+            chi, u = sol.X[k], sol.U[k]
+            p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
+            p_dot = np.asarray(P.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
+            r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2], U.get_np(u, "u_f")[2])
+            comp = max(comp, float(r.max()))
+        return PlanCheck(comp, com_err, point_err, max(friction, 0.0))

@@ -1,0 +1,219 @@
+"""A closed-loop walk without ROS (``dcc-planner walk``): the planner and a kinematic robot.
+
+The kinematic robot follows the plan's references: it integrates the base and
+joint velocities of the first ``advance_knots`` intervals (eqs. 41-43), and its
+contact points, CoM and momentum are then recomputed from its own kinematics
+(eqs. 44-46). The contact forces, which a kinematic robot cannot produce, are
+the plan's. The planner re-solves from that state, warm-started.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .ocp import DCCProblem, Solution
+from .planner_state import base_angular_velocity, standing_state, state_from_configuration
+from .receding_horizon import Goal, RecedingHorizonPlanner
+from .robot_model import RobotModel, rotation_from_quat
+from .settings import Settings
+
+
+class KinematicRobot:
+    """Integrates the planner's base and joint velocity references."""
+
+    def __init__(self, problem: DCCProblem, chi: np.ndarray):
+        self.problem = problem
+        self.chi = chi
+
+    def follow(self, sol: Solution, knots: int, start: int = 0) -> np.ndarray:
+        """Integrate intervals start..start+knots-1 of a plan from the robot's own state."""
+        P, X, U = self.problem, self.problem.X, self.problem.U
+        p_B, rho, s = (X.get_np(self.chi, k).copy() for k in ("p_B", "rho", "s"))
+        for k in range(start, start + knots):
+            u = sol.U[k]
+            p_B = p_B + P.dt * rotation_from_quat(rho) @ U.get_np(u, "v_B")       # (41)
+            rho = rho + P.dt * U.get_np(u, "u_rho")                               # (42)
+            rho = rho / np.linalg.norm(rho)
+            s = s + P.dt * U.get_np(u, "u_s")                                     # (43)
+        u_next = sol.U[min(start + knots, P.N - 1)]
+        nu = np.concatenate([U.get_np(u_next, "v_B"), base_angular_velocity(rho, U.get_np(u_next, "u_rho")),
+                             U.get_np(u_next, "u_s")])
+        forces = X.get_np(sol.X[start + knots], "f")
+        self.chi = state_from_configuration(P, p_B, rho, s, nu=nu, forces=forces)
+        return self.chi
+
+
+@dataclass
+class WalkRecord:
+    """What the walk did, cycle by cycle."""
+
+    t: list = field(default_factory=list)
+    states: list = field(default_factory=list)
+    solve_time_s: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+    status: list = field(default_factory=list)
+    distance: list = field(default_factory=list)
+    checks: list = field(default_factory=list)
+    plans: list = field(default_factory=list)
+
+
+def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
+    """A foot is in contact when its normal force exceeds `threshold` [N] and its points are down."""
+    idx = [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
+    f, p = problem.X.get_np(chi, "f"), problem.X.get_np(chi, "p")
+    return bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
+
+
+def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
+    """Each lift-off then touch-down of a foot, with where it landed."""
+    threshold = 0.05 * problem.robot.mass * 9.81
+    out = []
+    for foot in ("left", "right"):
+        idx = [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
+        was = True
+        for t, chi in zip(times, states):
+            now = foot_contact(problem, chi, foot, threshold)
+            if now and not was:
+                p = problem.X.get_np(chi, "p")[:, idx].mean(axis=1)
+                out.append({"foot": foot, "t": float(t), "x": float(p[0]), "y": float(p[1])})
+            was = now
+    return sorted(out, key=lambda d: d["t"])
+
+
+def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
+             problem: DCCProblem | None = None) -> tuple[dict, WalkRecord]:
+    """Walk from a standing start to the goal; returns summary.json's content and the record."""
+    t_start = time.perf_counter()
+    if problem is None:
+        problem = DCCProblem(RobotModel(settings.robot), settings)
+    startup_s = time.perf_counter() - t_start
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    robot = KinematicRobot(problem, chi)
+    w = settings.walk
+    advance = w.advance_knots
+    rec = WalkRecord()
+    rec.t.append(0.0)
+    rec.states.append(chi)
+    settled = 0
+    reached = False
+    failed = 0
+    t = 0.0
+    committed, offset = None, 0
+    for cycle in range(w.max_cycles):
+        sol = planner.plan(chi, goal)
+        if not sol.success:
+            failed += 1
+        check = planner.check(sol)
+        rec.solve_time_s.append(sol.solve_time_s)
+        rec.iterations.append(sol.iterations)
+        rec.status.append(sol.status)
+        rec.checks.append(check)
+        rec.plans.append(sol.X)
+        if sol.success:
+            committed, offset = sol, 0
+        elif committed is None:
+            committed, offset = sol, 0   # nothing better yet: the unconverged plan
+        else:
+            offset += advance            # keep following the last good plan, shifted by the time elapsed
+        if offset + advance > problem.N:
+            committed, offset = planner._first_guess(robot.chi), 0  # plan exhausted: hold still
+            committed.X[:] = robot.chi
+        chi = robot.follow(committed, advance, start=offset)
+        t += advance * problem.dt
+        dist, yaw_err = planner.goal_errors(chi, goal)
+        rec.t.append(t)
+        rec.states.append(chi)
+        rec.distance.append(dist)
+        progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
+                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad")
+        both_down = all(foot_contact(problem, chi, f, 0.05 * problem.robot.mass * 9.81) for f in ("left", "right"))
+        if dist <= w.goal_tolerance and yaw_err <= w.yaw_tolerance and both_down:
+            settled += 1
+            if settled >= w.settle_cycles:
+                reached = True
+                break
+        else:
+            settled = 0
+    dist, yaw_err = planner.goal_errors(chi, goal)
+    times = np.array(rec.solve_time_s)
+    summary = {
+        "robot": settings.robot.name, "complementarity": settings.contact.normal,
+        "planar": settings.contact.planar,
+        "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw}, "reached": reached,
+        "final_goal_error_m": dist, "final_yaw_error_rad": yaw_err, "sim_time_s": t,
+        "cycles": len(rec.solve_time_s), "advance_s": advance * problem.dt,
+        "solve_time_s": {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)),
+                         "max": float(times.max())},
+        "real_time_factor": float(np.median(times)) / (advance * problem.dt),
+        "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
+        "touchdowns": touchdowns(problem, rec.t, rec.states),
+        "max_complementarity_residual": max(c.max_complementarity_residual for c in rec.checks),
+        "max_com_consistency_error": max(c.max_com_consistency_error for c in rec.checks),
+        "max_contact_point_error": max(c.max_contact_point_error for c in rec.checks),
+        "max_friction_violation": max(c.max_friction_violation for c in rec.checks),
+        "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
+        "startup_s": startup_s, "log": None,
+    }
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        plot_walk(problem, rec, summary, out / "walk.png")
+    return summary, rec
+
+
+def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -> None:
+    """Footsteps and CoM path from above; contact forces per foot; feet heights over time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    X = problem.X
+    t = np.array(rec.t)
+    P = np.array([X.get_np(c, "p") for c in rec.states])      # (T, 3, nc)
+    F = np.array([X.get_np(c, "f") for c in rec.states])
+    com = np.array([X.get_np(c, "com") for c in rec.states])
+    feet = {foot: [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
+            for foot in ("left", "right")}
+    colors = {"left": "tab:blue", "right": "tab:red"}
+    fig = plt.figure(figsize=(12, 8))
+    ax = fig.add_subplot(1, 2, 1)
+    for foot, idx in feet.items():
+        order = [0, 1, 3, 2, 0]
+        ax.fill(P[0, 0, [idx[i] for i in order]], P[0, 1, [idx[i] for i in order]], color=colors[foot], alpha=0.15)
+        for td in summary["touchdowns"]:
+            if td["foot"] == foot:
+                k = int(np.argmin(np.abs(t - td["t"])))
+                ax.fill(P[k, 0, [idx[i] for i in order]], P[k, 1, [idx[i] for i in order]], color=colors[foot],
+                        alpha=0.5, label=f"{foot} touchdowns" if td is summary["touchdowns"][0] or True else None)
+        ax.plot(P[:, 0, idx].mean(axis=1), P[:, 1, idx].mean(axis=1), color=colors[foot], lw=0.8)
+    ax.plot(com[:, 0], com[:, 1], "k-", lw=1.5, label="CoM")
+    g = summary["goal"]
+    ax.plot(g["x"], g["y"], "g*", ms=15, label="goal")
+    handles, labels = ax.get_legend_handles_labels()
+    uniq = dict(zip(labels, handles))
+    ax.legend(uniq.values(), uniq.keys(), fontsize=8)
+    ax.set_aspect("equal")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{summary['robot']}, {summary['complementarity']}: from above")
+    ax.grid(alpha=0.3)
+    ax2 = fig.add_subplot(2, 2, 2)
+    for foot, idx in feet.items():
+        ax2.plot(t, F[:, 2, idx].sum(axis=1), color=colors[foot], label=f"{foot} foot")
+    ax2.axhline(problem.robot.mass * 9.81, color="k", ls=":", lw=1, label="m|g|")
+    ax2.set(ylabel="normal force [N]", title="contact forces per foot")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    ax3 = fig.add_subplot(2, 2, 4, sharex=ax2)
+    for foot, idx in feet.items():
+        ax3.plot(t, 100 * P[:, 2, idx].max(axis=1), color=colors[foot], label=f"{foot} foot (highest point)")
+    ax3.set(xlabel="time [s]", ylabel="height [cm]", title="feet heights")
+    ax3.legend(fontsize=8)
+    ax3.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,115 @@
+"""The receding-horizon core: references towards the goal, the kinematic robot, the walk summary."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dcc_planner_ros.ocp import DCCProblem
+from dcc_planner_ros.planner_state import standing_state
+from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
+from dcc_planner_ros.walk import KinematicRobot, foot_contact, run_walk, touchdowns
+
+
+@pytest.fixture(scope="module")
+def problem(icub, icub_settings, icub_symbolic):
+    return DCCProblem(icub, icub_settings, icub_symbolic)
+
+
+def test_target_moves_a_bounded_step_towards_the_goal(problem, icub_settings):
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    c = planner.centroid(chi)
+    step = icub_settings.targets.target_step
+    for goal in (Goal(1.0, 0.0, 0.0), Goal(0.0, 0.5, 0.0), Goal(-2.0, 3.0, 1.0)):
+        refs = planner.references(chi, goal)
+        d = np.array([goal.x, goal.y]) - c
+        assert np.linalg.norm(refs.centroid_target - c) == pytest.approx(step)
+        assert np.cross(np.append(refs.centroid_target - c, 0), np.append(d, 0))[2] == pytest.approx(0, abs=1e-12)
+        assert np.linalg.norm(refs.com_velocity) == pytest.approx(icub_settings.targets.com_speed)
+        assert refs.foot_yaw == goal.yaw
+        R = refs.frame_rotation
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-12)
+    # a goal inside the support: the target is the goal itself and the robot is asked to stand
+    near = Goal(c[0] + 0.01, c[1], 0.0)
+    refs = planner.references(chi, near)
+    assert np.allclose(refs.centroid_target, [near.x, near.y])
+    assert np.linalg.norm(refs.com_velocity) < 0.1 * icub_settings.targets.com_speed
+
+
+def test_goal_errors_at_the_standing_start(problem):
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    c = planner.centroid(chi)
+    d, yaw = planner.goal_errors(chi, Goal(c[0] + 1.0, c[1], 0.5))
+    assert d == pytest.approx(1.0) and yaw == pytest.approx(0.5, abs=1e-6)
+    assert wrap_angle(3 * np.pi) == pytest.approx(np.pi)
+
+
+def test_kinematic_robot_state_is_consistent_with_its_kinematics(problem, icub):
+    """After following a plan, contact points and CoM are the robot's own (eqs. 44-45), forces the plan's."""
+    chi = standing_state(problem)
+    planner = RecedingHorizonPlanner(problem)
+    sol = planner._first_guess(chi)
+    rng = np.random.default_rng(2)
+    for k in range(problem.N):  # some base and joint motion to integrate
+        problem.U.set_np(sol.U[k], "u_s", 0.05 * rng.normal(size=problem.n))
+        problem.U.set_np(sol.U[k], "v_B", 0.02 * rng.normal(size=3))
+    robot = KinematicRobot(problem, chi)
+    new = robot.follow(sol, 2)
+    X = problem.X
+    q = icub.pin_configuration(X.get_np(new, "p_B"), X.get_np(new, "rho"), X.get_np(new, "s"))
+    assert np.abs(X.get_np(new, "p").T - icub.contact_positions(q)).max() < 1e-12
+    assert np.abs(X.get_np(new, "com") - icub.com(q)).max() < 1e-12
+    assert np.linalg.norm(X.get_np(new, "rho")) == pytest.approx(1.0)
+    expected_s = X.get_np(chi, "s") + problem.dt * (problem.U.get_np(sol.U[0], "u_s") + problem.U.get_np(sol.U[1], "u_s"))
+    assert np.allclose(X.get_np(new, "s"), expected_s)
+    assert np.allclose(X.get_np(new, "f"), X.get_np(sol.X[2], "f"))
+
+
+def test_touchdown_detection(problem):
+    chi = standing_state(problem)
+    X = problem.X
+    lifted = chi.copy()
+    f, p = X.get_np(lifted, "f").copy(), X.get_np(lifted, "p").copy()
+    f[:, :4] = 0.0
+    p[2, :4] = 0.03
+    p[0, :4] += 0.1
+    X.set_np(lifted, "f", f)
+    X.set_np(lifted, "p", p)
+    landed = lifted.copy()
+    p[2, :4] = 0.0
+    f2 = X.get_np(chi, "f")
+    X.set_np(landed, "p", p)
+    X.set_np(landed, "f", f2)
+    threshold = 0.05 * problem.robot.mass * 9.81
+    assert foot_contact(problem, chi, "left", threshold) and not foot_contact(problem, lifted, "left", threshold)
+    tds = touchdowns(problem, [0.0, 0.1, 0.2], [chi, lifted, landed])
+    assert len(tds) == 1 and tds[0]["foot"] == "left" and tds[0]["t"] == 0.2
+    assert tds[0]["x"] == pytest.approx(X.get_np(landed, "p")[0, :4].mean())
+
+
+SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",
+                  "sim_time_s", "cycles", "advance_s", "solve_time_s", "real_time_factor", "iterations_median",
+                  "failed_solves", "touchdowns", "max_complementarity_residual", "max_com_consistency_error", "log"]
+
+
+def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
+    """Two closed-loop cycles: every summary field of interfaces.md, and the figure."""
+    settings = icub_settings.replace(**{"walk.max_cycles": 2})
+    problem.settings = settings
+    try:
+        summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None,
+                                problem=problem)
+    finally:
+        problem.settings = icub_settings
+    doc = json.loads((tmp_path / "summary.json").read_text())
+    for key in SUMMARY_FIELDS:
+        assert key in doc, key
+    assert set(doc["solve_time_s"]) == {"median", "p95", "max"}
+    assert doc["cycles"] == 2 and doc["advance_s"] == pytest.approx(0.2) and doc["sim_time_s"] == pytest.approx(0.4)
+    assert doc["real_time_factor"] == pytest.approx(doc["solve_time_s"]["median"] / 0.2)
+    assert (tmp_path / "walk.png").stat().st_size > 20_000
+    # the executed states carry the weight: the kinematic robot keeps the plan's forces
+    for chi in rec.states:
+        assert abs(problem.X.get_np(chi, "f")[2].sum() - problem.robot.mass * 9.81) < 0.1 * problem.robot.mass * 9.81
