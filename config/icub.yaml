@@ -22,7 +22,7 @@ dcc_planner:
       # width (y) of each foot's contact rectangle [m]
       foot_width: 0.09
       # x of the rectangle's centre in the sole frame [m]
-      foot_offset_x: 0.02
+      foot_offset_x: 0.03
       # frame kept at its standing orientation (eq. 62)
       orientation_frame: chest
     horizon:
@@ -116,15 +116,15 @@ dcc_planner:
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 60.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
-      hessian: gauss-newton
+      hessian: exact
       # structured: one interval's derivatives compiled to C and assembled; casadi: CasADi differentiates the whole horizon (virtual machine) (structured | casadi)
       derivatives: structured
       # Ipopt's sparse linear solver (mumps)
       linear_solver: mumps
-      # Ipopt acceptable_tol: optimality accepted early, as the authors did (feasibility is never relaxed)
-      acceptable_tolerance: 1.0
-      # Ipopt acceptable_iter
-      acceptable_iterations: 2
+      # Ipopt acceptable_tol: optimality accepted early (the authors used 1; feasibility is never relaxed)
+      acceptable_tolerance: 0.01
+      # Ipopt acceptable_iter (the authors used 2)
+      acceptable_iterations: 5
       # Ipopt print_level
       print_level: 0
       # warm-start each cycle from the previous solution, shifted

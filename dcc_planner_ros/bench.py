@@ -119,12 +119,65 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
     return cases
 
 
-def run_bench(suites: list[str], robots: list[str], progress=None) -> dict:
+PLANNER_CASES = {
+    # name: settings changes against the robot's params file
+    "exact Hessian (structured, compiled)": {"solver.hessian": "exact"},
+    "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
+    "limited-memory Hessian (structured, compiled)": {"solver.hessian": "limited-memory"},
+}
+
+
+def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only: list | None = None) -> list[dict]:
+    """Receding-horizon cycles from a standing start towards a goal 1 m ahead, per derivative strategy.
+
+    Start-up (building the NLP, generating and compiling C, cached on disk) is reported apart from
+    the cycle times; the cold solve (the first cycle) apart from the warm-started ones.
+    """
+    from .codegen import CompileStats
+    from .ocp import DCCProblem
+    from .receding_horizon import Goal
+    from .walk import run_walk
+
+    base = load_robot_settings(robot_name)
+    robot = RobotModel(base.robot)
+    sym = SymbolicModel(robot)
+    out = []
+    for name, changes in PLANNER_CASES.items():
+        if only and not any(o in name for o in only):
+            continue
+        settings = base.replace(**changes, **{"walk.max_cycles": cycles})
+        CompileStats.compile_s = 0.0
+        t0 = time.perf_counter()
+        problem = DCCProblem(robot, settings, sym)
+        startup = time.perf_counter() - t0
+        summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lambda line: None, problem=problem)
+        warm = np.array(rec.solve_time_s[1:]) if len(rec.solve_time_s) > 1 else np.array([np.nan])
+        dt_adv = settings.walk.advance_knots * settings.horizon.dt
+        out.append({
+            "name": f"planner: {name}", "robot": robot_name, "knots": settings.horizon.knots,
+            "dt": settings.horizon.dt, "n_joints": robot.n_joints, "variables": problem.n_w,
+            "constraints": problem.N * problem.n_g_block,
+            "startup_s": startup, "compile_s": CompileStats.compile_s,
+            "cold_solve_s": rec.solve_time_s[0], "cold_iterations": rec.iterations[0],
+            "warm_cycle_s": {"median": float(np.median(warm)), "p95": float(np.percentile(warm, 95))},
+            "iterations_median": float(np.median(rec.iterations[1:] or rec.iterations)),
+            "real_time_factor": float(np.median(warm)) / dt_adv,
+            "failed_solves": summary["failed_solves"], "cycles": len(rec.solve_time_s),
+            "statuses": sorted(set(rec.status)),
+        })
+        if progress:
+            progress(len(out), len(PLANNER_CASES), name)
+    return out
+
+
+def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5) -> dict:
     """All requested suites, one JSON document."""
     out = {"machine": machine(), "cases": []}
     for robot in robots:
         if "model" in suites:
             out["cases"] += model_cases(robot, progress=progress)
+        if "planner" in suites:
+            out["cases"] += planner_cases(robot, cycles=cycles, progress=progress)
     return out
 
 
@@ -132,6 +185,12 @@ def format_table(result: dict) -> str:
     """A plain-text table of the cases."""
     lines = [f"machine: {result['machine']['cores']} cores, {result['machine']['cpu']}"]
     for c in result["cases"]:
+        if "warm_cycle_s" in c:
+            lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  cold "
+                         f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "
+                         f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "
+                         f"it {c['iterations_median']:.0f}  RTF {c['real_time_factor']:.1f}  "
+                         f"failed {c['failed_solves']}/{c['cycles']}")
         if "time_per_eval_us" in c:
             ins = f"{c['instructions']:>7d} instr" if c.get("instructions") else " " * 13
             lines.append(f"{c['robot']:6s} {c['name']:58s} {c['time_per_eval_us']:9.2f} us/eval"

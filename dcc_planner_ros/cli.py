@@ -115,7 +115,7 @@ def cmd_bench(args) -> int:
     from .progress import Progress
 
     bar = Progress("bench")
-    result = run_bench(args.suite, args.robot, progress=bar)
+    result = run_bench(args.suite, args.robot, progress=bar, cycles=args.cycles)
     bar.close()
     print(format_table(result))
     if args.json:
@@ -167,9 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     w.set_defaults(func=cmd_walk)
 
     b = sub.add_parser("bench", help="the benchmark suite", description=(
-        "Medians and ratios measured in one run. Suites: model (symbolic model evaluation)."))
+        "Medians and ratios measured in one run. Suites: model (symbolic model evaluation), "
+        "planner (receding-horizon cycles per derivative strategy)."))
     b.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
-    b.add_argument("--suite", action="append", choices=["model"], help="suite to run (repeatable)")
+    b.add_argument("--suite", action="append", choices=["model", "planner"],
+                   help="suite to run (repeatable; default: model and planner)")
+    b.add_argument("--cycles", type=int, default=5, help="receding-horizon cycles per planner case (default 5)")
     b.add_argument("--robot", action="append", help="robot(s) to bench (default icub)")
     b.set_defaults(func=cmd_bench)
     return p
@@ -181,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "suite", None) is None and args.command == "bench":
-        args.suite = ["model"]
+        args.suite = ["model", "planner"]
     if getattr(args, "robot", None) is None and args.command == "bench":
         args.robot = ["icub"]
     try:

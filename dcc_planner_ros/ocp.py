@@ -236,8 +236,10 @@ class DCCProblem:
         r_rho = u_rho                                                                       # (63), u_rho* = 0
         r_f = []
         for idx in self._feet_index.values():
-            total = ca.sum2(f1[:, idx])
-            r_f += [f1[:, i] - total / len(idx) for i in idx]                              # (64), alpha = 1/n_p
+            # the forces acting during the interval (those at its start): the last knot's forces act
+            # on no interval, and a cost on them alone would leave them free to leave the weight
+            total = ca.sum2(f[:, idx])
+            r_f += [f[:, i] - total / len(idx) for i in idx]                               # (64), alpha = 1/n_p
         r_f = ca.vertcat(*r_f)
         posture = ca.DM(robot.settings.posture)
         r_s = u_s + wts.joint_posture_gain * (s1 - posture)                                 # (65)
@@ -327,7 +329,7 @@ class DCCProblem:
             # the authors' Ipopt options (their C++ planner): scaling, dual step, perturbations
             "nlp_scaling_max_gradient": 100.0, "nlp_scaling_min_value": 1e-6, "dual_inf_tol": 1000.0,
             "compl_inf_tol": 1e-2, "alpha_for_y": "dual-and-full", "required_infeasibility_reduction": 0.8,
-            "perturb_dec_fact": 0.1, "max_hessian_perturbation": 100.0, "fast_step_computation": "yes",
+            "perturb_dec_fact": 0.1, "fast_step_computation": "yes",
             **self._mu_options(), "print_timing_statistics": "yes" if s.print_level >= 5 else "no"}}
         self._opts = opts
         t0 = time.perf_counter()

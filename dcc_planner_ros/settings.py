@@ -85,7 +85,7 @@ class RobotSettings:
                                lo=0.01, hi=1.0)
     foot_width: float = param(0.09, "width (y) of each foot's contact rectangle", unit="m",
                               lo=0.01, hi=1.0)
-    foot_offset_x: float = param(0.02, "x of the rectangle's centre in the sole frame", unit="m",
+    foot_offset_x: float = param(0.03, "x of the rectangle's centre in the sole frame", unit="m",
                                  lo=-0.5, hi=0.5)
     orientation_frame: str = param("chest", "frame kept at its standing orientation (eq. 62)")
 
@@ -191,15 +191,15 @@ class SolverSettings:
     constraint_tolerance: float = param(1e-4, "Ipopt constr_viol_tol", lo=1e-12, hi=1.0)
     max_iterations: int = param(300, "Ipopt max_iter per solve", lo=1, hi=100000)
     max_cpu_time: float = param(60.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
-    hessian: str = param("gauss-newton", "Hessian of the Lagrangian (structured_nlp.py)",
+    hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
     derivatives: str = param("structured", "structured: one interval's derivatives compiled to C and "
                              "assembled; casadi: CasADi differentiates the whole horizon (virtual machine)",
                              choices=("structured", "casadi"))
     linear_solver: str = param("mumps", "Ipopt's sparse linear solver", choices=("mumps",))
-    acceptable_tolerance: float = param(1.0, "Ipopt acceptable_tol: optimality accepted early, as the "
-                                        "authors did (feasibility is never relaxed)", lo=1e-12, hi=1e6)
-    acceptable_iterations: int = param(2, "Ipopt acceptable_iter", lo=0, hi=1000)
+    acceptable_tolerance: float = param(1e-2, "Ipopt acceptable_tol: optimality accepted early (the "
+                                        "authors used 1; feasibility is never relaxed)", lo=1e-12, hi=1e6)
+    acceptable_iterations: int = param(5, "Ipopt acceptable_iter (the authors used 2)", lo=0, hi=1000)
     print_level: int = param(0, "Ipopt print_level", lo=0, hi=12)
     warm_start: bool = param(True, "warm-start each cycle from the previous solution, shifted")
     warm_start_push: float = param(1e-6, "Ipopt warm_start_bound_push and mult/slack pushes (the "
