@@ -185,12 +185,19 @@ class DCCProblem:
         R_left, R_right = feet[1], feet[3]
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
         height_diff = p_left[2] - p_right[2]                                               # (54)
-        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6])                 # (49),(53)-(56)
+        # capturability (not in the report; formulation.md leaves the horizon's end open): the
+        # instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), near the centre of
+        # pressure; bounded at the last knot only (see _build_nlp), so that no plan ends falling
+        omega0 = ca.sqrt(9.81 / ca.fmax(com[2], 0.05))
+        cop = ca.mtimes(p[0:2, :], f[2, :].T) / ca.fmax(ca.sum2(f[2, :]), 1.0)
+        capture = com[0:2] + h[0:2] / (m * omega0) - cop
+        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], capture)        # (49),(53)-(56)
         self._ineq_knot_bounds = (
             np.concatenate([np.zeros(self.nc), [lim.min_feet_distance, -lim.max_feet_height_difference,
-                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3)]),
+                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3),
+                            [-np.inf, -np.inf]]),
             np.concatenate([np.full(self.nc, np.inf), [np.inf, lim.max_feet_height_difference, np.inf],
-                            lim.max_angular_momentum * np.ones(3)]))
+                            lim.max_angular_momentum * np.ones(3), [np.inf, np.inf]]))
 
         # ---- constraints on an interval: momentum (46), normal and planar complementarity
         omega_B = 2 * quat_rate_map(rho) @ u_rho                                           # (36)
@@ -319,6 +326,10 @@ class DCCProblem:
         nlp = {"x": w, "p": ref, "f": cost, "g": ca.vertcat(*gs)}
         self.lbg = np.tile(self.g_block_lb, N)
         self.ubg = np.tile(self.g_block_ub, N)
+        cap = self.g_slices["ineq"].stop - 2 + (N - 1) * self.n_g_block
+        r_cap = self.settings.limits.terminal_capture_radius
+        self.lbg[cap:cap + 2] = -r_cap
+        self.ubg[cap:cap + 2] = r_cap
         s = self.settings.solver
         opts = {"print_time": False, "ipopt": {
             "tol": s.tolerance, "constr_viol_tol": s.constraint_tolerance, "max_iter": s.max_iterations,

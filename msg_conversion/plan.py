@@ -1,0 +1,203 @@
+"""A plan to the output messages of interfaces.md, and back (pure functions, no node).
+
+The planner fills a :class:`PlanData` (numpy arrays over the horizon's knots);
+these functions write it into standard messages and read it back, so the
+conversion is testable round trip without ROS running.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Transform, Twist, Vector3, WrenchStamped
+from nav_msgs.msg import Path
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory,
+                                 MultiDOFJointTrajectoryPoint)
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .state import stamp_to_ns
+
+
+@dataclass
+class PlanData:
+    """A plan over knots t_0 (now) .. t_N, in the world frame unless said otherwise."""
+
+    stamp_ns: int                    # the state's time the plan starts from [ns]
+    frame_id: str                    # world frame of positions and forces
+    t: np.ndarray                    # (K,) knot times from now [s]
+    joint_names: list
+    joint_positions: np.ndarray      # (K, n) [rad]
+    joint_velocities: np.ndarray     # (K, n) [rad/s]
+    contact_names: list
+    contact_positions: np.ndarray    # (K, nc, 3) [m]
+    contact_velocities: np.ndarray   # (K, nc, 3) [m/s]
+    contact_forces: np.ndarray       # (K, nc, 3) [N], ground on robot
+    com: np.ndarray                  # (K, 3) [m]
+    footsteps: list = field(default_factory=list)  # [(foot, x, y, yaw)] planned touchdowns
+
+
+def _time(stamp_ns: int):
+    from builtin_interfaces.msg import Time
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nsec)
+
+
+def _duration(t: float):
+    from builtin_interfaces.msg import Duration
+    ns = int(round(t * 1e9))
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return Duration(sec=sec, nanosec=nsec)
+
+
+def _seconds(d) -> float:
+    return d.sec + d.nanosec * 1e-9
+
+
+def joint_trajectory(plan: PlanData) -> JointTrajectory:
+    """Joint positions and velocities over the horizon; point 0 is now."""
+    msg = JointTrajectory()
+    msg.header.stamp = _time(plan.stamp_ns)
+    msg.header.frame_id = plan.frame_id
+    msg.joint_names = list(plan.joint_names)
+    for k, t in enumerate(plan.t):
+        msg.points.append(JointTrajectoryPoint(positions=plan.joint_positions[k].tolist(),
+                                               velocities=plan.joint_velocities[k].tolist(),
+                                               time_from_start=_duration(t)))
+    return msg
+
+
+def joint_velocity_command(plan: PlanData) -> Float64MultiArray:
+    """Now's joint velocities in the order of the `joints` parameter (ros2_control forward command)."""
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="joints", size=len(plan.joint_names), stride=len(plan.joint_names))]
+    msg.data = plan.joint_velocities[0].tolist()
+    return msg
+
+
+def contact_points(plan: PlanData) -> MultiDOFJointTrajectory:
+    """Contact points' positions and velocities over the horizon; names are contact point names."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = _time(plan.stamp_ns)
+    msg.header.frame_id = plan.frame_id
+    msg.joint_names = list(plan.contact_names)
+    for k, t in enumerate(plan.t):
+        pt = MultiDOFJointTrajectoryPoint(time_from_start=_duration(t))
+        for i in range(len(plan.contact_names)):
+            x, y, z = (float(v) for v in plan.contact_positions[k, i])
+            pt.transforms.append(Transform(translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(w=1.0)))
+            vx, vy, vz = (float(v) for v in plan.contact_velocities[k, i])
+            pt.velocities.append(Twist(linear=Vector3(x=vx, y=vy, z=vz)))
+        msg.points.append(pt)
+    return msg
+
+
+def contact_forces(plan: PlanData) -> Float64MultiArray:
+    """All forces over the horizon, layout dims knot, contact, axis (row-major)."""
+    K, nc, _ = plan.contact_forces.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="knot", size=K, stride=K * nc * 3),
+                      MultiArrayDimension(label="contact", size=nc, stride=nc * 3),
+                      MultiArrayDimension(label="axis", size=3, stride=3)]
+    msg.data = plan.contact_forces.reshape(-1).tolist()
+    return msg
+
+
+def forces_from_message(msg: Float64MultiArray) -> np.ndarray:
+    """The (knot, contact, axis) array back from contact_forces."""
+    dims = [d.size for d in msg.layout.dim]
+    return np.asarray(msg.data, dtype=float).reshape(dims)
+
+
+def foot_wrench(plan: PlanData, foot: str, sole_position: np.ndarray, sole_rotation: np.ndarray,
+                sole_frame: str) -> WrenchStamped:
+    """Now's total force and torque of a foot's contact points about its sole frame, in that frame."""
+    idx = [i for i, n in enumerate(plan.contact_names) if n.startswith(foot)]
+    f = plan.contact_forces[0, idx]
+    r = plan.contact_positions[0, idx] - sole_position
+    force_w = f.sum(axis=0)
+    torque_w = np.cross(r, f).sum(axis=0)
+    force, torque = sole_rotation.T @ force_w, sole_rotation.T @ torque_w
+    msg = WrenchStamped()
+    msg.header.stamp = _time(plan.stamp_ns)
+    msg.header.frame_id = sole_frame
+    msg.wrench.force = Vector3(x=float(force[0]), y=float(force[1]), z=float(force[2]))
+    msg.wrench.torque = Vector3(x=float(torque[0]), y=float(torque[1]), z=float(torque[2]))
+    return msg
+
+
+def footsteps(plan: PlanData):
+    """Planned touchdowns as a PoseArray (position on the ground, yaw as orientation)."""
+    from geometry_msgs.msg import PoseArray
+    msg = PoseArray()
+    msg.header.stamp = _time(plan.stamp_ns)
+    msg.header.frame_id = plan.frame_id
+    for _, x, y, yaw in plan.footsteps:
+        msg.poses.append(Pose(position=Point(x=float(x), y=float(y), z=0.0),
+                              orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))))
+    return msg
+
+
+def com_path(plan: PlanData) -> Path:
+    """The CoM over the horizon as a Path, each pose stamped at its knot's time."""
+    msg = Path()
+    msg.header.stamp = _time(plan.stamp_ns)
+    msg.header.frame_id = plan.frame_id
+    for k, t in enumerate(plan.t):
+        ps = PoseStamped()
+        ps.header.frame_id = plan.frame_id
+        ps.header.stamp = _time(plan.stamp_ns + int(round(t * 1e9)))
+        x, y, z = (float(v) for v in plan.com[k])
+        ps.pose = Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(w=1.0))
+        msg.poses.append(ps)
+    return msg
+
+
+def markers(plan: PlanData, force_scale: float = 0.002) -> MarkerArray:
+    """Contact points now (spheres), contact forces as arrows, footsteps (cubes)."""
+    out = MarkerArray()
+    stamp = _time(plan.stamp_ns)
+    points = Marker(type=Marker.SPHERE_LIST, action=Marker.ADD, ns="contact_points", id=0)
+    points.header.frame_id, points.header.stamp = plan.frame_id, stamp
+    points.scale = Vector3(x=0.02, y=0.02, z=0.02)
+    points.color.r, points.color.a = 1.0, 1.0
+    points.pose.orientation.w = 1.0
+    for p in plan.contact_positions[0]:
+        points.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
+    out.markers.append(points)
+    for i, (p, f) in enumerate(zip(plan.contact_positions[0], plan.contact_forces[0])):
+        arrow = Marker(type=Marker.ARROW, action=Marker.ADD, ns="contact_forces", id=i)
+        arrow.header.frame_id, arrow.header.stamp = plan.frame_id, stamp
+        arrow.scale = Vector3(x=0.005, y=0.01, z=0.01)
+        arrow.color.g, arrow.color.a = 1.0, 1.0
+        arrow.pose.orientation.w = 1.0
+        tip = p + force_scale * f
+        arrow.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                        Point(x=float(tip[0]), y=float(tip[1]), z=float(tip[2]))]
+        out.markers.append(arrow)
+    for j, (_, x, y, yaw) in enumerate(plan.footsteps):
+        cube = Marker(type=Marker.CUBE, action=Marker.ADD, ns="footsteps", id=j)
+        cube.header.frame_id, cube.header.stamp = plan.frame_id, stamp
+        cube.pose = Pose(position=Point(x=float(x), y=float(y), z=0.005),
+                         orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2))))
+        cube.scale = Vector3(x=0.19, y=0.09, z=0.01)
+        cube.color.b, cube.color.a = 1.0, 0.5
+        out.markers.append(cube)
+    return out
+
+
+def joint_trajectory_to_arrays(msg: JointTrajectory) -> tuple[list, np.ndarray, np.ndarray, np.ndarray, int]:
+    """(names, t, positions, velocities, stamp_ns) back from a JointTrajectory."""
+    t = np.array([_seconds(p.time_from_start) for p in msg.points])
+    pos = np.array([list(p.positions) for p in msg.points])
+    vel = np.array([list(p.velocities) for p in msg.points])
+    return list(msg.joint_names), t, pos, vel, stamp_to_ns(msg.header.stamp)
+
+
+def contact_points_to_arrays(msg: MultiDOFJointTrajectory) -> tuple[list, np.ndarray, np.ndarray]:
+    """(names, positions (K, nc, 3), velocities (K, nc, 3)) back from contact_points."""
+    pos = np.array([[[tr.translation.x, tr.translation.y, tr.translation.z] for tr in p.transforms]
+                    for p in msg.points])
+    vel = np.array([[[tw.linear.x, tw.linear.y, tw.linear.z] for tw in p.velocities] for p in msg.points])
+    return list(msg.joint_names), pos, vel
