@@ -128,6 +128,8 @@ dcc_planner:
       acceptable_iterations: 5
       # Ipopt print_level
       print_level: 0
+      # more Ipopt options, 'name=value' separated by ';'
+      extra_ipopt_options: ''
       # warm-start each cycle from the previous solution, shifted
       warm_start: true
       # Ipopt warm_start_bound_push and mult/slack pushes (the authors' 1e-2 took 2-3x the iterations here)

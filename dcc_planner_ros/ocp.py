@@ -340,8 +340,9 @@ class DCCProblem:
             # the authors' Ipopt options (their C++ planner): scaling, dual step, perturbations
             "nlp_scaling_max_gradient": 100.0, "nlp_scaling_min_value": 1e-6, "dual_inf_tol": 1000.0,
             "compl_inf_tol": 1e-2, "alpha_for_y": "dual-and-full", "required_infeasibility_reduction": 0.8,
-            "perturb_dec_fact": 0.1, "fast_step_computation": "yes",
-            **self._mu_options(), "print_timing_statistics": "yes" if s.print_level >= 5 else "no"}}
+            "max_hessian_perturbation": 100.0,
+            "mu_strategy": "monotone", "print_timing_statistics": "yes" if s.print_level >= 5 else "no",
+            **self._extra_options()}}
         self._opts = opts
         t0 = time.perf_counter()
         if s.derivatives == "structured":
@@ -368,12 +369,16 @@ class DCCProblem:
             self.warm_solver = self.solver
         self._bounds()
 
-    def _mu_options(self) -> dict:
-        import os
-        mode = os.environ.get("DCC_MU", "monotone")
-        if mode == "adaptive":
-            return {"mu_strategy": "adaptive", "mu_oracle": "probing"}
-        return {"mu_strategy": "monotone"}
+    def _extra_options(self) -> dict:
+        """solver.extra_ipopt_options, 'name=value' separated by ';', numbers parsed."""
+        out = {}
+        for item in filter(None, (i.strip() for i in self.settings.solver.extra_ipopt_options.split(";"))):
+            key, _, value = item.partition("=")
+            try:
+                out[key.strip()] = int(value) if value.strip().lstrip("-").isdigit() else float(value)
+            except ValueError:
+                out[key.strip()] = value.strip()
+        return out
 
     def _bounds(self) -> None:
         X, U, lim, c = self.X, self.U, self.settings.limits, self.settings.contact

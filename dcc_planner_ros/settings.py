@@ -204,6 +204,7 @@ class SolverSettings:
                                         "authors used 1; feasibility is never relaxed)", lo=1e-12, hi=1e6)
     acceptable_iterations: int = param(5, "Ipopt acceptable_iter (the authors used 2)", lo=0, hi=1000)
     print_level: int = param(0, "Ipopt print_level", lo=0, hi=12)
+    extra_ipopt_options: str = param("", "more Ipopt options, 'name=value' separated by ';'")
     warm_start: bool = param(True, "warm-start each cycle from the previous solution, shifted")
     warm_start_push: float = param(1e-6, "Ipopt warm_start_bound_push and mult/slack pushes (the "
                                    "authors' 1e-2 took 2-3x the iterations here)", lo=1e-12, hi=1.0)

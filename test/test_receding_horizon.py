@@ -96,13 +96,10 @@ SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_err
 
 def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     """Two closed-loop cycles: every summary field of interfaces.md, and the figure."""
-    settings = icub_settings.replace(**{"walk.max_cycles": 2})
-    problem.settings = settings
-    try:
-        summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None,
-                                problem=problem)
-    finally:
-        problem.settings = icub_settings
+    settings = icub_settings.replace(**{"walk.max_cycles": 2, "solver.max_iterations": 40})
+    problem = DCCProblem(problem.robot, settings, problem.sym)
+    summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None,
+                            problem=problem)
     doc = json.loads((tmp_path / "summary.json").read_text())
     for key in SUMMARY_FIELDS:
         assert key in doc, key
