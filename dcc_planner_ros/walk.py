@@ -17,14 +17,22 @@ from pathlib import Path
 import numpy as np
 
 from .ocp import DCCProblem, Solution
-from .planner_state import base_angular_velocity, standing_state, state_from_configuration
+from .planner_state import standing_state
 from .receding_horizon import Goal, RecedingHorizonPlanner
-from .robot_model import RobotModel, rotation_from_quat
+from .robot_model import RobotModel
 from .settings import Settings
 
 
 class KinematicRobot:
-    """Integrates the planner's base and joint velocity references."""
+    """Follows the plan's references by integrating its control intervals (eqs. 37-43).
+
+    The robot's state advances with the planner's own dynamics (forward Euler, as in the
+    OCP) under the plan's controls, from the robot's own current state; the quaternion is
+    re-normalised. A kinematic robot that recomputed its contact points from its joints would
+    put a loaded point a fraction of a millimetre above the ground (the plan's constraints hold
+    to 1e-4), and the DCC of the next solve's first interval then has no feasible force rate:
+    measured, every warm solve after the first step failed that way.
+    """
 
     def __init__(self, problem: DCCProblem, chi: np.ndarray):
         self.problem = problem
@@ -32,20 +40,14 @@ class KinematicRobot:
 
     def follow(self, sol: Solution, knots: int, start: int = 0) -> np.ndarray:
         """Integrate intervals start..start+knots-1 of a plan from the robot's own state."""
-        P, X, U = self.problem, self.problem.X, self.problem.U
-        p_B, rho, s = (X.get_np(self.chi, k).copy() for k in ("p_B", "rho", "s"))
+        P, X = self.problem, self.problem.X
+        chi = self.chi.copy()
         for k in range(start, start + knots):
-            u = sol.U[k]
-            p_B = p_B + P.dt * rotation_from_quat(rho) @ U.get_np(u, "v_B")       # (41)
-            rho = rho + P.dt * U.get_np(u, "u_rho")                               # (42)
-            rho = rho / np.linalg.norm(rho)
-            s = s + P.dt * U.get_np(u, "u_s")                                     # (43)
-        u_next = sol.U[min(start + knots, P.N - 1)]
-        nu = np.concatenate([U.get_np(u_next, "v_B"), base_angular_velocity(rho, U.get_np(u_next, "u_rho")),
-                             U.get_np(u_next, "u_s")])
-        forces = X.get_np(sol.X[start + knots], "f")
-        self.chi = state_from_configuration(P, p_B, rho, s, nu=nu, forces=forces)
-        return self.chi
+            chi = chi + P.dt * np.asarray(P.dynamics(chi, sol.U[k])).ravel()
+            rho = X.get_np(chi, "rho")
+            X.set_np(chi, "rho", rho / np.linalg.norm(rho))
+        self.chi = chi
+        return chi
 
 
 @dataclass

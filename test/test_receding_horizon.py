@@ -46,25 +46,20 @@ def test_goal_errors_at_the_standing_start(problem):
     assert wrap_angle(3 * np.pi) == pytest.approx(np.pi)
 
 
-def test_kinematic_robot_state_is_consistent_with_its_kinematics(problem, icub):
-    """After following a plan, contact points and CoM are the robot's own (eqs. 44-45), forces the plan's."""
+def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(problem, icub):
+    """Integrating a solved plan's first intervals gives the plan's state, consistent with the joints."""
     chi = standing_state(problem)
     planner = RecedingHorizonPlanner(problem)
-    sol = planner._first_guess(chi)
-    rng = np.random.default_rng(2)
-    for k in range(problem.N):  # some base and joint motion to integrate
-        problem.U.set_np(sol.U[k], "u_s", 0.05 * rng.normal(size=problem.n))
-        problem.U.set_np(sol.U[k], "v_B", 0.02 * rng.normal(size=3))
-    robot = KinematicRobot(problem, chi)
-    new = robot.follow(sol, 2)
+    c = planner.centroid(chi)
+    sol = problem.solve(chi, planner.references(chi, Goal(c[0], c[1], 0.0)))
+    assert sol.success, sol.status
+    new = KinematicRobot(problem, chi).follow(sol, 2)
     X = problem.X
+    assert np.abs(new - sol.X[2]).max() < 1e-3
     q = icub.pin_configuration(X.get_np(new, "p_B"), X.get_np(new, "rho"), X.get_np(new, "s"))
-    assert np.abs(X.get_np(new, "p").T - icub.contact_positions(q)).max() < 1e-12
-    assert np.abs(X.get_np(new, "com") - icub.com(q)).max() < 1e-12
+    assert np.abs(X.get_np(new, "p").T - icub.contact_positions(q)).max() < 1e-4     # (44)
+    assert np.abs(X.get_np(new, "com") - icub.com(q)).max() < 1e-4                   # (45)
     assert np.linalg.norm(X.get_np(new, "rho")) == pytest.approx(1.0)
-    expected_s = X.get_np(chi, "s") + problem.dt * (problem.U.get_np(sol.U[0], "u_s") + problem.U.get_np(sol.U[1], "u_s"))
-    assert np.allclose(X.get_np(new, "s"), expected_s)
-    assert np.allclose(X.get_np(new, "f"), X.get_np(sol.X[2], "f"))
 
 
 def test_touchdown_detection(problem):
