@@ -63,8 +63,6 @@ dcc_planner:
       min_com_height: 0.6
       # M_hw: bound on each angular-momentum component (eq. 56) [kg m^2/s]
       max_angular_momentum: 4.8
-      # at the horizon's last knot the capture point stays within this (per axis) of the centre of pressure: no plan ends falling (an addition to the report) [m]
-      terminal_capture_radius: 0.02
       # bound on each joint velocity u_s (the URDF's when lower) [rad/s]
       max_joint_velocity: 2.0
       # bound on each base linear velocity component v_B [m/s]
@@ -94,6 +92,8 @@ dcc_planner:
       swing: 1000.0
       # Gamma_yaw: both feet towards the goal yaw (eq. 61)
       foot_yaw: 2000.0
+      # at the horizon's last knot, the capture point towards the centre of pressure, so that no plan ends falling (an addition to the report) [1/m^2]
+      terminal_capture: 100000.0
       # Gamma_regu_p: contact-point controls towards zero (eq. 67)
       point_velocity: 1.0
       # Gamma_regu_f: force-rate controls towards zero (eq. 68)

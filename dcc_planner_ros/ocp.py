@@ -152,7 +152,8 @@ class DCCProblem:
         u = ca.SX.sym("U", self.nu)
         x_next = ca.SX.sym("chi_next", self.nx)
         ref = ca.SX.sym("ref", N_REFERENCE)
-        w_frame = ca.SX.sym("w_frame")  # the frame weight at this knot (it grows along the horizon)
+        knot_w = ca.SX.sym("knot_weights", 2)  # this interval's frame weight (it grows along the
+        w_frame, w_terminal = knot_w[0], knot_w[1]  # horizon) and terminal weight (last interval only)
 
         f, p = X.get(x, "f"), X.get(x, "p")
         h, com, p_B, rho, s = (X.get(x, k) for k in ("h", "com", "p_B", "rho", "s"))
@@ -186,18 +187,18 @@ class DCCProblem:
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
         height_diff = p_left[2] - p_right[2]                                               # (54)
         # capturability (not in the report; formulation.md leaves the horizon's end open): the
-        # instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), near the centre of
-        # pressure; bounded at the last knot only (see _build_nlp), so that no plan ends falling
+        # instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), towards the centre of
+        # pressure at the last knot (a terminal cost), so that no plan ends falling
         omega0 = ca.sqrt(9.81 / ca.fmax(com[2], 0.05))
         cop = ca.mtimes(p[0:2, :], f[2, :].T) / ca.fmax(ca.sum2(f[2, :]), 1.0)
         capture = com[0:2] + h[0:2] / (m * omega0) - cop
-        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], capture)        # (49),(53)-(56)
+        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6])                 # (49),(53)-(56)
         self._ineq_knot_bounds = (
             np.concatenate([np.zeros(self.nc), [lim.min_feet_distance, -lim.max_feet_height_difference,
-                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3),
-                            [-np.inf, -np.inf]]),
+                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3)]),
             np.concatenate([np.full(self.nc, np.inf), [np.inf, lim.max_feet_height_difference, np.inf],
-                            lim.max_angular_momentum * np.ones(3), [np.inf, np.inf]]))
+                            lim.max_angular_momentum * np.ones(3)]))
+        self.capture_point = ca.Function("capture_point_error", [x], [capture])
 
         # ---- constraints on an interval: momentum (46), normal and planar complementarity
         omega_B = 2 * quat_rate_map(rho) @ u_rho                                           # (36)
@@ -259,12 +260,13 @@ class DCCProblem:
         r_yaw = ca.vertcat(*r_yaw)
         r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
+        r_capture = self.capture_point(fn)
         residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
                      (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
                      (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
-                     (wts.point_velocity, r_up), (wts.force_rate, r_uf)]
+                     (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture)]
         self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
-                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate"]
+                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture"]
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
         r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
 
@@ -273,9 +275,9 @@ class DCCProblem:
         eq_next = ca.substitute(eq_knot, x, x_next)
         ineq_next = ca.substitute(ineq_knot, x, x_next)
         g = ca.vertcat(defect, eq_next, eq_interval, ineq_next, comp)
-        self.interval = ca.Function("interval", [x, u, x_next, ref, w_frame], [g, sum(terms)],
-                                    ["chi", "U", "chi_next", "ref", "w_frame"], ["g", "cost"])
-        self.cost_terms = ca.Function("cost_terms", [x, u, x_next, ref, w_frame], [ca.vertcat(*terms)])
+        self.interval = ca.Function("interval", [x, u, x_next, ref, knot_w], [g, sum(terms)],
+                                    ["chi", "U", "chi_next", "ref", "knot_weights"], ["g", "cost"])
+        self.cost_terms = ca.Function("cost_terms", [x, u, x_next, ref, knot_w], [ca.vertcat(*terms)])
         n_eq = self.nx + eq_knot.numel() + eq_interval.numel()
         lb = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[0], self._comp_bounds[0]])
         ub = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[1], self._comp_bounds[1]])
@@ -288,13 +290,13 @@ class DCCProblem:
                          "complementarity": slice(n_eq + ineq_knot.numel(), g.numel())}
         self.knot_kinematics = ca.Function("knot_kinematics", [x], [eq_knot])
         # the pieces the structured NLP differentiates (structured_nlp.py)
-        self.residual = ca.Function("residual", [x, u, x_next, ref, w_frame], [r_all])
+        self.residual = ca.Function("residual", [x, u, x_next, ref, knot_w], [r_all])
         cheap = ca.vertcat(defect, ca.sumsqr(X.get(x_next, "rho")) - 1, ineq_next[0:self.nc], comp)
         n_kin = eq_knot.numel() - 1
         self.cheap_rows = np.concatenate([np.arange(self.nx), [self.nx + n_kin],
                                           self.g_slices["ineq"].start + np.arange(self.nc),
                                           np.arange(self.g_slices["complementarity"].start, g.numel())])
-        self.cheap_constraints = ca.Function("cheap", [x, u, x_next, ref, w_frame], [cheap])
+        self.cheap_constraints = ca.Function("cheap", [x, u, x_next, ref, knot_w], [cheap])
 
     # ------------------------------------------------------------------ the NLP
     def _build_nlp(self) -> None:
@@ -302,7 +304,9 @@ class DCCProblem:
         step = nx + nu
         self.n_w = N * step + nx
         growth = self.settings.weights.frame_orientation_growth
-        w_frame = self.settings.weights.frame_orientation * np.exp(growth * np.arange(1, N + 1) / N)
+        w_frame = np.zeros((N, 2))
+        w_frame[:, 0] = self.settings.weights.frame_orientation * np.exp(growth * np.arange(1, N + 1) / N)
+        w_frame[-1, 1] = self.settings.weights.terminal_capture
         self.frame_weights = w_frame
         if self.graph == "sx":
             # one SX expression graph for the whole horizon: fastest to evaluate in CasADi's VM
@@ -326,10 +330,6 @@ class DCCProblem:
         nlp = {"x": w, "p": ref, "f": cost, "g": ca.vertcat(*gs)}
         self.lbg = np.tile(self.g_block_lb, N)
         self.ubg = np.tile(self.g_block_ub, N)
-        cap = self.g_slices["ineq"].stop - 2 + (N - 1) * self.n_g_block
-        r_cap = self.settings.limits.terminal_capture_radius
-        self.lbg[cap:cap + 2] = -r_cap
-        self.ubg[cap:cap + 2] = r_cap
         s = self.settings.solver
         opts = {"print_time": False, "ipopt": {
             "tol": s.tolerance, "constr_viol_tol": s.constraint_tolerance, "max_iter": s.max_iterations,

@@ -133,9 +133,6 @@ class LimitSettings:
     min_com_height: float = param(0.3, "x_zmin: lowest CoM height (eq. 55)", unit="m", lo=0.0, hi=3.0)
     max_angular_momentum: float = param(10.0, "M_hw: bound on each angular-momentum component (eq. 56)",
                                         unit="kg m^2/s", lo=0.0, hi=1e3)
-    terminal_capture_radius: float = param(0.02, "at the horizon's last knot the capture point stays "
-                                           "within this (per axis) of the centre of pressure: no plan ends "
-                                           "falling (an addition to the report)", unit="m", lo=0.0, hi=10.0)
     max_joint_velocity: float = param(2.0, "bound on each joint velocity u_s (the URDF's when lower)",
                                       unit="rad/s", lo=0.0, hi=100.0)
     max_base_velocity: float = param(1.0, "bound on each base linear velocity component v_B",
@@ -166,6 +163,9 @@ class WeightSettings:
     swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
                          lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
+    terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
+                                    "centre of pressure, so that no plan ends falling (an addition to "
+                                    "the report)", unit="1/m^2", lo=0.0, hi=1e9)
     point_velocity: float = param(1.0, "Gamma_regu_p: contact-point controls towards zero (eq. 67)",
                                   lo=0.0, hi=1e6)
     force_rate: float = param(1e-4, "Gamma_regu_f: force-rate controls towards zero (eq. 68)",
