@@ -119,14 +119,13 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.plans.append(sol.X)
         if sol.success:
             committed, offset = sol, 0
-        elif committed is None:
-            committed, offset = sol, 0   # nothing better yet: the unconverged plan
-        else:
+        elif committed is not None:
             offset += advance            # keep following the last good plan, shifted by the time elapsed
-        if offset + advance > problem.N:
-            committed, offset = planner._first_guess(robot.chi), 0  # plan exhausted: hold still
-            committed.X[:] = robot.chi
-        chi = robot.follow(committed, advance, start=offset)
+        if committed is None or offset + advance > problem.N:
+            committed = None             # no converged plan to follow: the robot holds its state
+            chi = robot.chi
+        else:
+            chi = robot.follow(committed, advance, start=offset)
         t += advance * problem.dt
         dist, yaw_err = planner.goal_errors(chi, goal)
         rec.t.append(t)
