@@ -113,10 +113,10 @@ dcc_planner:
       tolerance: 0.001
       # Ipopt constr_viol_tol
       constraint_tolerance: 0.0001
-      # Ipopt max_iter per solve
-      max_iterations: 300
+      # Ipopt max_iter per solve (a cold start from standing takes 850-2300)
+      max_iterations: 1000
       # Ipopt max_cpu_time per solve [s]
-      max_cpu_time: 60.0
+      max_cpu_time: 300.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
       # structured: one interval's derivatives compiled to C and assembled; casadi: CasADi differentiates the whole horizon (virtual machine) (structured | casadi)
@@ -140,7 +140,7 @@ dcc_planner:
       # initial guess of the first (cold) solve: the standing state at every knot with one foot's forces moved to the other, which breaks the left/right symmetry (no footstep position or timing is in it) (standing | unload-left | unload-right)
       first_guess: unload-left
       # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
-      cold_start_relaxations: [10.0, 3.0, 1.0]
+      cold_start_relaxations: [3.0, 1.0]
     walk:
       # knots the horizon advances per cycle
       advance_knots: 2

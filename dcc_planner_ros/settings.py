@@ -192,8 +192,9 @@ class SolverSettings:
 
     tolerance: float = param(1e-3, "Ipopt tol", lo=1e-12, hi=1.0)
     constraint_tolerance: float = param(1e-4, "Ipopt constr_viol_tol", lo=1e-12, hi=1.0)
-    max_iterations: int = param(300, "Ipopt max_iter per solve", lo=1, hi=100000)
-    max_cpu_time: float = param(60.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
+    max_iterations: int = param(1000, "Ipopt max_iter per solve (a cold start from standing takes 850-2300)",
+                                lo=1, hi=100000)
+    max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
     derivatives: str = param("structured", "structured: one interval's derivatives compiled to C and "
@@ -213,7 +214,7 @@ class SolverSettings:
                              "at every knot with one foot's forces moved to the other, which breaks the "
                              "left/right symmetry (no footstep position or timing is in it)",
                              choices=("standing", "unload-left", "unload-right"))
-    cold_start_relaxations: list = param([10.0, 3.0, 1.0], "the cold solve is a continuation: solved with "
+    cold_start_relaxations: list = param([3.0, 1.0], "the cold solve is a continuation: solved with "
                                          "the complementarity relaxations scaled by each factor in turn, "
                                          "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
 
