@@ -55,11 +55,16 @@ def _seconds(d) -> float:
     return d.sec + d.nanosec * 1e-9
 
 
-def joint_trajectory(plan: PlanData) -> JointTrajectory:
-    """Joint positions and velocities over the horizon; point 0 is now."""
-    msg = JointTrajectory()
+def _stamp_header(msg, plan: PlanData):
+    """The message's header: the plan's state time, the world frame."""
     msg.header.stamp = _time(plan.stamp_ns)
     msg.header.frame_id = plan.frame_id
+    return msg
+
+
+def joint_trajectory(plan: PlanData) -> JointTrajectory:
+    """Joint positions and velocities over the horizon; point 0 is now."""
+    msg = _stamp_header(JointTrajectory(), plan)
     msg.joint_names = list(plan.joint_names)
     for k, t in enumerate(plan.t):
         msg.points.append(JointTrajectoryPoint(positions=plan.joint_positions[k].tolist(),
@@ -78,9 +83,7 @@ def joint_velocity_command(plan: PlanData) -> Float64MultiArray:
 
 def contact_points(plan: PlanData) -> MultiDOFJointTrajectory:
     """Contact points' positions and velocities over the horizon; names are contact point names."""
-    msg = MultiDOFJointTrajectory()
-    msg.header.stamp = _time(plan.stamp_ns)
-    msg.header.frame_id = plan.frame_id
+    msg = _stamp_header(MultiDOFJointTrajectory(), plan)
     msg.joint_names = list(plan.contact_names)
     for k, t in enumerate(plan.t):
         pt = MultiDOFJointTrajectoryPoint(time_from_start=_duration(t))
@@ -130,9 +133,7 @@ def foot_wrench(plan: PlanData, foot: str, sole_position: np.ndarray, sole_rotat
 def footsteps(plan: PlanData):
     """Planned touchdowns as a PoseArray (position on the ground, yaw as orientation)."""
     from geometry_msgs.msg import PoseArray
-    msg = PoseArray()
-    msg.header.stamp = _time(plan.stamp_ns)
-    msg.header.frame_id = plan.frame_id
+    msg = _stamp_header(PoseArray(), plan)
     for _, x, y, yaw in plan.footsteps:
         msg.poses.append(Pose(position=Point(x=float(x), y=float(y), z=0.0),
                               orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))))
@@ -141,9 +142,7 @@ def footsteps(plan: PlanData):
 
 def com_path(plan: PlanData) -> Path:
     """The CoM over the horizon as a Path, each pose stamped at its knot's time."""
-    msg = Path()
-    msg.header.stamp = _time(plan.stamp_ns)
-    msg.header.frame_id = plan.frame_id
+    msg = _stamp_header(Path(), plan)
     for k, t in enumerate(plan.t):
         ps = PoseStamped()
         ps.header.frame_id = plan.frame_id
