@@ -119,7 +119,8 @@ class DCCProblem:
         self.n = robot.n_joints
         self.prm = ComplementarityParameters.from_settings(settings.contact)
         self.normal_kind, self.planar_kind = settings.contact.normal, settings.contact.planar
-        self._feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
+        # indices of each foot's contact points, "left" and "right"
+        self.feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
                             for foot in ("left", "right")}
 
         # ---- layout (76)
@@ -180,10 +181,10 @@ class DCCProblem:
         mu = cfg.contact.friction_coefficient
         cone = ca.vertcat(*[mu ** 2 * f[2, i] ** 2 - f[0, i] ** 2 - f[1, i] ** 2
                             for i in range(self.nc)])                                      # (49) >= 0
-        p_left = ca.sum2(p[:, self._feet_index["left"]]) / len(self._feet_index["left"])
-        p_right = ca.sum2(p[:, self._feet_index["right"]]) / len(self._feet_index["right"])
+        p_left = ca.sum2(p[:, self.feet_index["left"]]) / len(self.feet_index["left"])
+        p_right = ca.sum2(p[:, self.feet_index["right"]]) / len(self.feet_index["right"])
         feet = sym.feet(p_B, rho, s)
-        R_left, R_right = feet[1], feet[3]
+        R_right = feet[3]
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
         height_diff = p_left[2] - p_right[2]                                               # (54)
         # capturability (not in the report; formulation.md leaves the horizon's end open): the
@@ -227,7 +228,7 @@ class DCCProblem:
         #      and its end state, so the cost is 1/2 |r|^2 of the stacked weighted residuals (and
         #      J_r^T J_r is its Gauss-Newton Hessian)
         fn = x_next
-        f1, p1 = X.get(fn, "f"), X.get(fn, "p")
+        p1 = X.get(fn, "p")
         h1, s1 = X.get(fn, "h"), X.get(fn, "s")
         p_B1, rho1 = X.get(fn, "p_B"), X.get(fn, "rho")
         target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
@@ -243,7 +244,7 @@ class DCCProblem:
         r_frame = ca.vertcat(q_w - 1, q_v)                                                  # (62): quat(R~) - I_q
         r_rho = u_rho                                                                       # (63), u_rho* = 0
         r_f = []
-        for idx in self._feet_index.values():
+        for idx in self.feet_index.values():
             # the forces acting during the interval (those at its start): the last knot's forces act
             # on no interval, and a cost on them alone would leave them free to leave the weight
             total = ca.sum2(f[:, idx])
@@ -288,7 +289,6 @@ class DCCProblem:
                          "momentum": slice(self.nx + eq_knot.numel(), n_eq),
                          "ineq": slice(n_eq, n_eq + ineq_knot.numel()),
                          "complementarity": slice(n_eq + ineq_knot.numel(), g.numel())}
-        self.knot_kinematics = ca.Function("knot_kinematics", [x], [eq_knot])
         # the pieces the structured NLP differentiates (structured_nlp.py)
         self.residual = ca.Function("residual", [x, u, x_next, ref, knot_w], [r_all])
         cheap = ca.vertcat(defect, ca.sumsqr(X.get(x_next, "rho")) - 1, ineq_next[0:self.nc], comp)

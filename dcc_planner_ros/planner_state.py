@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 
 from .ocp import GRAVITY, DCCProblem
-from .robot_model import quat_rate_map
 
 
 def standing_forces(problem: DCCProblem, points: np.ndarray, com: np.ndarray) -> np.ndarray:
@@ -58,7 +57,3 @@ def standing_state(problem: DCCProblem, yaw: float = 0.0, xy=(0.0, 0.0)) -> np.n
     p_B, rho_B, s = problem.robot.planner_state(q)
     return state_from_configuration(problem, p_B, rho_B, s)
 
-
-def base_angular_velocity(rho: np.ndarray, u_rho: np.ndarray) -> np.ndarray:
-    """omega_B = 2 G(rho) u_rho, eq. (36)."""
-    return 2 * quat_rate_map(rho) @ u_rho

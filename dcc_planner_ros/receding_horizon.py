@@ -110,8 +110,8 @@ class RecedingHorizonPlanner:
         if mode != "standing":
             f = X.get_np(g, "f").copy()
             unload = mode.split("-")[1]
-            idx_off = [i for i, cp in enumerate(self.robot.contact_points) if cp.foot == unload]
-            idx_on = [i for i, cp in enumerate(self.robot.contact_points) if cp.foot != unload]
+            other = "right" if unload == "left" else "left"
+            idx_off, idx_on = P.feet_index[unload], P.feet_index[other]
             total = f[:, idx_off].sum(axis=1)
             f[:, idx_on] += total[:, None] / len(idx_on)
             f[:, idx_off] = 0.0

@@ -66,7 +66,7 @@ class WalkRecord:
 
 def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
     """A foot is in contact when its normal force exceeds `threshold` [N] and its points are down."""
-    idx = [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
+    idx = problem.feet_index[foot]
     f, p = problem.X.get_np(chi, "f"), problem.X.get_np(chi, "p")
     return bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
 
@@ -76,7 +76,7 @@ def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
     threshold = 0.05 * problem.robot.mass * 9.81
     out = []
     for foot in ("left", "right"):
-        idx = [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
+        idx = problem.feet_index[foot]
         was = True
         for t, chi in zip(times, states):
             now = foot_contact(problem, chi, foot, threshold)
@@ -179,8 +179,7 @@ def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -
     P = np.array([X.get_np(c, "p") for c in rec.states])      # (T, 3, nc)
     F = np.array([X.get_np(c, "f") for c in rec.states])
     com = np.array([X.get_np(c, "com") for c in rec.states])
-    feet = {foot: [i for i, cp in enumerate(problem.robot.contact_points) if cp.foot == foot]
-            for foot in ("left", "right")}
+    feet = problem.feet_index
     colors = {"left": "tab:blue", "right": "tab:red"}
     fig = plt.figure(figsize=(12, 8))
     ax = fig.add_subplot(1, 2, 1)

@@ -1,7 +1,6 @@
 """The whole-body problem holds the robot standing: the first stage of formulation.md's checkable path."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from dcc_planner_ros.complementarity import ComplementarityParameters, normal_residual
