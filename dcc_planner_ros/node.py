@@ -4,14 +4,15 @@ Parameters are declared from the one settings schema (settings.py), each with
 its description and admissible range, and validated once at start: a bad
 params file stops the node with a message naming the key and a non-zero exit.
 State arrives with sensor-data QoS, the goal and every output are reliable
-(interfaces.md). The receding-horizon loop is attached in the node issue; until
-then the node validates its inputs and reports in ``dcc_planner/status`` what it
-waits for.
+(interfaces.md). The planning runs on its own thread (planning_core.py, the same
+core as ``dcc-planner walk``); ``dcc_planner/status`` says what it waits for, how
+each cycle went and which inputs were rejected, and why.
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -19,11 +20,25 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
+from geometry_msgs.msg import PoseArray, WrenchStamped
+from nav_msgs.msg import Path
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from msg_conversion.plan import plan_messages
+from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from_pose, joint_state_to_joints,
+                                  odometry_to_base, stamp_to_ns)
+
+from .mcap_log import McapLog
+from .planning_core import PlanningCore
+from .receding_horizon import Goal
 from .settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -41,8 +56,31 @@ def _descriptor(spec) -> ParameterDescriptor:
     return d
 
 
+INPUT_TOPICS = {"joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
+                "odom": ("nav_msgs/msg/Odometry", "sensor_data"),
+                "goal_pose": ("geometry_msgs/msg/PoseStamped", "reliable")}
+OUTPUT_TOPICS = {
+    "dcc_planner/joint_trajectory": JointTrajectory, "dcc_planner/joint_velocity_command": Float64MultiArray,
+    "dcc_planner/contact_points": MultiDOFJointTrajectory, "dcc_planner/contact_forces": Float64MultiArray,
+    "dcc_planner/left_foot_wrench": WrenchStamped, "dcc_planner/right_foot_wrench": WrenchStamped,
+    "dcc_planner/footsteps": PoseArray, "dcc_planner/com_trajectory": Path,
+    "dcc_planner/markers": MarkerArray, "dcc_planner/base_trajectory": MultiDOFJointTrajectory,
+    "dcc_planner/status": DiagnosticArray}
+
+
+def type_string(cls) -> str:
+    """'pkg/msg/Type' of a message class."""
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
 class PlannerNode(Node):
-    """Declares and validates the parameters, takes state and goal, reports its status."""
+    """The receding-horizon planner over ROS 2: newest state and goal in, references out.
+
+    Subscriptions only validate and keep the newest message (under a lock), so they are
+    taken during a solve; the planning thread plans from the newest state, publishes the
+    references stamped with the state's time when the solve ends, and logs every input
+    and output to MCAP (``node.log``) off its own thread.
+    """
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -57,46 +95,190 @@ class PlannerNode(Node):
             raise SettingsError(f"{_params_files()}: unknown parameter '{unknown[0]}'")
         flat = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.settings = settings_from_flat(flat, source=_params_files())
-        self.joint_state: JointState | None = None
-        self.odom: Odometry | None = None
-        self.goal: PoseStamped | None = None
-        self.create_subscription(JointState, "joint_states", self._on_joint_state, qos_profile_sensor_data)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data)
-        self.create_subscription(PoseStamped, "goal_pose", self._on_goal, RELIABLE)
-        self.status_pub = self.create_publisher(DiagnosticArray, "dcc_planner/status", RELIABLE)
-        self.create_timer(1.0, self._publish_status)
+        ns = self.settings.node
+        self.log = McapLog(ns.log) if ns.log else None
+        if self.log is not None:
+            for topic, (msgtype, qos) in INPUT_TOPICS.items():
+                self.log.add_topic(topic, msgtype, qos)
+            for topic, cls in OUTPUT_TOPICS.items():
+                self.log.add_topic(topic, type_string(cls), "reliable")
+        self._lock = threading.Lock()
+        self._wake = threading.Condition(self._lock)
+        self._stop = threading.Event()
+        self.joints: JointSample | None = None
+        self.base: BaseSample | None = None
+        self.goal: Goal | None = None
+        self.input_errors: dict[str, str] = {}      # topic -> the last rejection's reason
+        self.rejected = 0
+        self.state = "building the problem"
+        self.last_cycle: dict = {}
+        self.cycles = 0
+        self._goal_changed = False
+        self._last_state_stamp: int | None = None
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(JointState, "joint_states", self._on_joint_state, qos_profile_sensor_data,
+                                 callback_group=inputs)
+        self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=inputs)
+        self.create_subscription(PoseStamped, "goal_pose", self._on_goal, RELIABLE, callback_group=inputs)
+        self.pubs = {topic: self.create_publisher(cls, topic, RELIABLE) for topic, cls in OUTPUT_TOPICS.items()}
+        self.create_timer(ns.status_period, self._publish_status, callback_group=inputs)
         self.get_logger().info(f"planner for {self.settings.robot.name}: {len(self.settings.robot.joints)} "
-                               f"joints, {self.settings.contact.normal} complementarity")
+                               f"joints, {self.settings.contact.normal} complementarity"
+                               + (f", logging to {ns.log}" if ns.log else ""))
+        self._thread = threading.Thread(target=self._planning_loop, name="dcc-planning", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ inputs (executor thread)
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _log_input(self, topic: str, msg) -> None:
+        if self.log is not None:
+            self.log.write(topic, msg, self._now_ns(), stamp_to_ns(msg.header.stamp))
+
+    def _reject(self, topic: str, err: Exception) -> None:
+        self.rejected += 1
+        self.input_errors[topic] = str(err)
+        self.get_logger().warning(f"{topic} rejected: {err}", throttle_duration_sec=2.0)
+
+    def _check_time(self, topic: str, stamp_ns: int, previous: int | None) -> None:
+        if previous is not None and stamp_ns < previous:
+            raise InputError(f"{topic} stamp {stamp_ns * 1e-9:.3f} s is older than the last one "
+                             f"({previous * 1e-9:.3f} s): time went backwards")
 
     def _on_joint_state(self, msg: JointState) -> None:
-        self.joint_state = msg
+        self._log_input("joint_states", msg)
+        try:
+            sample = joint_state_to_joints(msg, self.settings.robot.joints)
+            self._check_time("joint_states", sample.stamp_ns, self.joints.stamp_ns if self.joints else None)
+        except InputError as e:
+            return self._reject("joint_states", e)
+        with self._wake:
+            self.joints = sample
+            self.input_errors.pop("joint_states", None)
+            self._wake.notify()
 
     def _on_odom(self, msg: Odometry) -> None:
-        self.odom = msg
+        self._log_input("odom", msg)
+        try:
+            sample = odometry_to_base(msg, self.settings.node.world_frame)
+            self._check_time("odom", sample.stamp_ns, self.base.stamp_ns if self.base else None)
+        except InputError as e:
+            return self._reject("odom", e)
+        with self._wake:
+            self.base = sample
+            self.input_errors.pop("odom", None)
+            self._wake.notify()
 
     def _on_goal(self, msg: PoseStamped) -> None:
-        self.goal = msg
+        self._log_input("goal_pose", msg)
+        try:
+            x, y, yaw = goal_from_pose(msg, self.settings.node.world_frame)
+        except InputError as e:
+            return self._reject("goal_pose", e)
+        with self._wake:
+            self.goal = Goal(x, y, yaw)
+            self._goal_changed = True
+            self.input_errors.pop("goal_pose", None)
+            self._wake.notify()
+        self.get_logger().info(f"goal ({x:.3f}, {y:.3f}, yaw {yaw:.3f}) in {msg.header.frame_id}")
 
     def waiting_for(self) -> list[str]:
         """The inputs not received yet."""
-        missing = [name for name, v in (("joint_states", self.joint_state), ("odom", self.odom),
-                                        ("goal_pose", self.goal)) if v is None]
-        return missing
+        return [name for name, v in (("joint_states", self.joints), ("odom", self.base), ("goal_pose", self.goal))
+                if v is None]
 
+    # ------------------------------------------------------------------ planning (its own thread)
+    def _take_inputs(self):
+        """The newest state and goal once both are there and the state is new; None when stopping."""
+        with self._wake:
+            while not self._stop.is_set():
+                if not self.waiting_for():
+                    stamp = min(self.joints.stamp_ns, self.base.stamp_ns)
+                    if stamp != self._last_state_stamp or self._goal_changed:
+                        self._goal_changed = False
+                        return self.joints, self.base, self.goal
+                self._wake.wait(timeout=0.2)
+        return None
+
+    def _planning_loop(self) -> None:
+        try:
+            self.core = PlanningCore(self.settings, abort=self._stop)
+        except Exception as e:   # a model that cannot be built: say so and stop planning
+            self.state = f"cannot build the problem: {e}"
+            self.get_logger().error(self.state)
+            return
+        self.state = "waiting"
+        while not self._stop.is_set():
+            taken = self._take_inputs()
+            if taken is None:
+                break
+            joints, base, goal = taken
+            stamp = min(joints.stamp_ns, base.stamp_ns)
+            age = (self._now_ns() - stamp) * 1e-9
+            max_age = self.settings.node.max_state_age
+            if max_age > 0 and age > max_age:
+                self.input_errors["state"] = f"state is {age:.3f} s old (node.max_state_age {max_age} s): not planned from"
+                self.get_logger().warning(self.input_errors["state"], throttle_duration_sec=2.0)
+                self._last_state_stamp = stamp
+                continue
+            self.input_errors.pop("state", None)
+            self._last_state_stamp = stamp
+            self.state = "planning"
+            try:
+                result = self.core.cycle(joints, base, goal, stamp)
+                if self._stop.is_set():
+                    break
+                self.cycles += 1
+                self.last_cycle = result.info
+                self.state = result.info["mode"]
+                self._publish_plan(result.plan)
+            except Exception as e:   # never let one cycle stop the planning thread
+                self.state = f"cycle error: {type(e).__name__}: {e}"
+                self.get_logger().error(self.state, throttle_duration_sec=2.0)
+
+    def _publish_plan(self, plan) -> None:
+        now = self._now_ns()
+        for topic, msg in plan_messages(plan, self.core.sole_placements(plan)).items():
+            self.pubs[topic].publish(msg)
+            if self.log is not None:
+                self.log.write(topic, msg, now, plan.stamp_ns)
+        self._publish_status()
+
+    # ------------------------------------------------------------------ status
     def _publish_status(self) -> None:
         missing = self.waiting_for()
         st = DiagnosticStatus(name=f"{self.get_name()}: planner", hardware_id=self.settings.robot.name)
-        if missing:
-            st.level = DiagnosticStatus.WARN
-            st.message = "waiting for " + ", ".join(missing)
+        info = dict(self.last_cycle)
+        if missing and not self.cycles:
+            st.level, st.message = DiagnosticStatus.WARN, "waiting for " + ", ".join(missing)
+        elif info.get("mode") == "planning" and info.get("success"):
+            st.level, st.message = DiagnosticStatus.OK, f"planned: {info.get('status', '')}"
+        elif info:
+            st.level, st.message = DiagnosticStatus.WARN, f"{info.get('mode')}: {info.get('status', '')}"
         else:
-            st.level = DiagnosticStatus.WARN
-            st.message = "inputs received; the receding-horizon loop is not attached to the node yet"
-        st.values = [KeyValue(key="robot", value=self.settings.robot.name),
-                     KeyValue(key="complementarity", value=self.settings.contact.normal)]
+            st.level, st.message = DiagnosticStatus.WARN, self.state
+        if self.input_errors:
+            st.level = max(st.level, DiagnosticStatus.WARN)
+            st.message += "; rejected input: " + "; ".join(f"{k}: {v}" for k, v in self.input_errors.items())
+        values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
+                  "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected, **info}
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self.get_clock().now().to_msg()
-        self.status_pub.publish(msg)
+        self.pubs["dcc_planner/status"].publish(msg)
+        if self.log is not None:
+            self.log.write("dcc_planner/status", msg, self._now_ns())
+
+    # ------------------------------------------------------------------ shutdown
+    def close(self, timeout: float = 30.0) -> None:
+        """Stop the planning thread (an ongoing solve is asked to stop), join it, finish the log."""
+        self._stop.set()
+        with self._wake:
+            self._wake.notify_all()
+        self._thread.join(timeout)
+        if self.log is not None:
+            self.log.close()
 
 
 def _params_files() -> str:
@@ -110,7 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     node = None
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
     except SettingsError as e:
         print(f"planner_node: {e}", file=sys.stderr)
         return 2
@@ -118,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         if node is not None:
+            node.close()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

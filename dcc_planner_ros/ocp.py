@@ -104,6 +104,41 @@ class Solution:
     extra: dict = field(default_factory=dict)
 
 
+class _AbortCallback(ca.Callback):
+    """Ipopt's iteration callback: asks Ipopt to stop when the problem's ``abort`` event is set."""
+
+    def __init__(self, problem: "DCCProblem", n_w: int, n_g: int):
+        ca.Callback.__init__(self)
+        self.problem, self.n_w, self.n_g = problem, n_w, n_g
+        self.construct("abort_callback", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n == "f":
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.n_w)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.n_g)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        abort = self.problem.abort
+        return [1 if abort is not None and abort.is_set() else 0]
+
+
 # ============================================================================ the problem
 class DCCProblem:
     """The NLP of eq. (69)-(76), built once; ``solve`` takes the initial state and references."""
@@ -111,6 +146,7 @@ class DCCProblem:
     def __init__(self, robot: RobotModel, settings: Settings, symbolic: SymbolicModel | None = None,
                  graph: str = "sx"):
         t_build = time.perf_counter()
+        self.abort = None       # a threading.Event: set, it stops the solve in progress (node shutdown)
         self.graph = graph
         self.robot, self.settings = robot, settings
         self.sym = symbolic or SymbolicModel(robot)
@@ -331,7 +367,8 @@ class DCCProblem:
         self.lbg = np.tile(self.g_block_lb, N)
         self.ubg = np.tile(self.g_block_ub, N)
         s = self.settings.solver
-        opts = {"print_time": False, "ipopt": {
+        self._abort_callback = _AbortCallback(self, self.n_w, N * self.n_g_block)
+        opts = {"print_time": False, "iteration_callback": self._abort_callback, "ipopt": {
             "tol": s.tolerance, "constr_viol_tol": s.constraint_tolerance, "max_iter": s.max_iterations,
             "max_cpu_time": s.max_cpu_time, "print_level": s.print_level, "sb": "yes",
             "linear_solver": s.linear_solver, "hessian_approximation": s.hessian,
@@ -448,8 +485,12 @@ class DCCProblem:
 
     # ------------------------------------------------------------------ solving
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
-              shift_knots: int = 0) -> Solution:
-        """Solve from initial state chi0; warm-started from `guess` shifted by `shift_knots`."""
+              shift_knots: int = 0, warm: bool = True) -> Solution:
+        """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
+
+        With ``warm`` (and ``solver.warm_start``) Ipopt starts from the guess's multipliers too,
+        with small pushes and barrier; without, it starts from the guess's primal only, as cold.
+        """
         lbx, ubx = self.bounds(chi0)
         args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
         solver = self.solver
@@ -458,7 +499,7 @@ class DCCProblem:
             w0 = w0.copy()
             w0[:self.nx] = chi0
             args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
-            if self.settings.solver.warm_start:
+            if warm and self.settings.solver.warm_start:
                 solver = self.warm_solver
         else:
             X0 = np.repeat(chi0[None, :], self.N + 1, axis=0)

@@ -57,3 +57,38 @@ def standing_state(problem: DCCProblem, yaw: float = 0.0, xy=(0.0, 0.0)) -> np.n
     p_B, rho_B, s = problem.robot.planner_state(q)
     return state_from_configuration(problem, p_B, rho_B, s)
 
+
+
+def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot, forces=None,
+                        contact_height: float = 2e-3) -> np.ndarray:
+    """chi (eq. 76) from an estimated base pose and twist (base frame) and joints.
+
+    Contact points, CoM and centroidal momentum follow from the kinematics (eqs. 44-46,
+    h = CMM nu). The forces, which no estimator gives, are the previous plan's at this
+    time (`forces`), or the standing distribution. A contact point within `contact_height`
+    of the ground that carries force is put on it: an estimate's millimetre of error would
+    otherwise leave the loaded point in the air, where the DCC of the first interval
+    (eq. 14) allows no force; a point higher up carries none.
+    """
+    nu = np.concatenate([v_B, omega_B, s_dot])
+    chi = state_from_configuration(problem, np.asarray(p_B, float), np.asarray(rho_B, float),
+                                   np.asarray(s, float), nu, forces)
+    X = problem.X
+    p, f = X.get_np(chi, "p").copy(), X.get_np(chi, "f").copy()
+    loaded = f[2] > 1e-6
+    down = loaded & (p[2] <= contact_height)
+    p[2, down] = 0.0
+    f[:, loaded & ~down] = 0.0
+    p[2] = np.maximum(p[2], 0.0)                                                          # (52)
+    X.set_np(chi, "p", p)
+    X.set_np(chi, "f", f)
+    return chi
+
+
+def forces_at(problem: DCCProblem, X_plan: np.ndarray, t: float) -> np.ndarray:
+    """The forces (3, n_c) of a plan's states at time t from its start (linear between knots, eq. 42)."""
+    k = min(max(t / problem.dt, 0.0), problem.N)
+    k0 = min(int(k), problem.N - 1)
+    a = k - k0
+    f0, f1 = problem.X.get_np(X_plan[k0], "f"), problem.X.get_np(X_plan[k0 + 1], "f")
+    return (1 - a) * f0 + a * f1

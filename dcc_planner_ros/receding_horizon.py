@@ -59,6 +59,7 @@ class RecedingHorizonPlanner:
         # the orientation task's frame, relative to the feet's heading at the standing posture (eq. 62)
         self._frame_standing = self.robot.frame_placement(q, self.robot.settings.orientation_frame).rotation
         self.previous: Solution | None = None
+        self._since = 0       # knots elapsed since the start of the last converged plan
         self.prm = ComplementarityParameters.from_settings(self.settings.contact)
 
     # ------------------------------------------------------------------ references
@@ -122,37 +123,74 @@ class RecedingHorizonPlanner:
                         X=Xg, U=Ug, success=False, status="guess", iterations=0, solve_time_s=0.0,
                         cost=0.0, constraint_violation=0.0)
 
+    def _continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool) -> Solution:
+        """Solved with the relaxations scaled by each of ``solver.cold_start_relaxations`` in turn.
+
+        With ``warm`` the first solve starts with the warm start's small barrier and pushes
+        even without multipliers: from the unloaded-foot guess that keeps Ipopt near it, and
+        the plan steps (with Ipopt's default barrier, measured, the first plan stood still).
+        """
+        spent_s, spent_it = 0.0, 0
+        for factor in self.settings.solver.cold_start_relaxations[:-1]:
+            refs.relaxation = factor
+            guess = self.problem.solve(chi, refs, guess=guess, warm=warm)
+            warm = True
+            spent_s += guess.solve_time_s
+            spent_it += guess.iterations
+        refs.relaxation = 1.0
+        sol = self.problem.solve(chi, refs, guess=guess, warm=warm)
+        sol.solve_time_s += spent_s
+        sol.iterations += spent_it
+        return sol
+
+    def reset(self) -> None:
+        """Forget the warm start: the next plan is a cold start."""
+        self.previous = None
+        self._since = 0
+
     def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
-        """One cycle's solve, warm-started from the previous one shifted by `shift_knots`."""
+        """One cycle's solve from the state `chi`, `shift_knots` after the previous cycle's.
+
+        Warm-started from the last converged plan shifted by the knots elapsed since it was
+        made. A failed warm solve is retried from the shifted plan without its multipliers,
+        then (``solver.recovery``) by the cold start's continuation from it; after those the
+        plan is reported failed and the next cycle tries again from the last converged plan.
+        """
         refs = self.references(chi, goal)
         advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
+        if self.previous is not None:
+            self._since += advance
+            if self._since >= self.problem.N:
+                self.reset()   # the last converged plan is used up
+        attempts = []
         if self.previous is None:
-            # cold start: a continuation on the complementarity relaxations, ending at the configured ones
-            guess, spent_s, spent_it = self._first_guess(chi), 0.0, 0
-            for factor in self.settings.solver.cold_start_relaxations[:-1]:
-                refs.relaxation = factor
-                guess = self.problem.solve(chi, refs, guess=guess)
-                spent_s += guess.solve_time_s
-                spent_it += guess.iterations
-            refs.relaxation = 1.0
-            sol = self.problem.solve(chi, refs, guess=guess)
-            sol.solve_time_s += spent_s
-            sol.iterations += spent_it
+            sol = self._continuation(chi, refs, self._first_guess(chi), warm=True)
+            attempts.append(sol.status)
         else:
-            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=advance)
-        if not sol.success and self.previous is not None:
-            # a failed warm start: retry cold from the shifted primal only (no duals)
-            retry = self.problem.solve(chi, refs, guess=Solution(
-                w=self.problem.shift(self.previous, advance)[0], lam_g=np.zeros_like(self.previous.lam_g),
-                lam_x=np.zeros_like(self.previous.lam_x), X=self.previous.X, U=self.previous.U,
-                success=False, status="", iterations=0, solve_time_s=0, cost=0, constraint_violation=0))
-            retry.solve_time_s += sol.solve_time_s
-            retry.iterations += sol.iterations
-            retry.extra["retried"] = True
-            sol = retry
+            shift = self._since
+            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift)
+            attempts.append(sol.status)
+            if not sol.success:
+                w0 = self.problem.shift(self.previous, shift)[0]
+                X0, U0 = self.problem.unpack(w0)
+                shifted = Solution(w=w0, lam_g=np.zeros_like(self.previous.lam_g),
+                                   lam_x=np.zeros_like(self.previous.lam_x), X=X0, U=U0, success=False,
+                                   status="shifted", iterations=0, solve_time_s=0.0, cost=0.0,
+                                   constraint_violation=0.0)
+                spent_s, spent_it = sol.solve_time_s, sol.iterations
+                sol = self.problem.solve(chi, refs, guess=shifted, warm=False)
+                attempts.append(sol.status)
+                if not sol.success and self.settings.solver.recovery == "cold-continuation":
+                    spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
+                    sol = self._continuation(chi, refs, shifted, warm=False)
+                    attempts.append(sol.status)
+                sol.solve_time_s += spent_s
+                sol.iterations += spent_it
         sol.extra["references"] = refs
+        sol.extra["attempts"] = attempts
         if sol.success:
             self.previous = sol
+            self._since = 0
         return sol
 
     # ------------------------------------------------------------------ independent checks

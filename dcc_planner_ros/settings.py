@@ -217,6 +217,9 @@ class SolverSettings:
     cold_start_relaxations: list = param([3.0, 1.0], "the cold solve is a continuation: solved with "
                                          "the complementarity relaxations scaled by each factor in turn, "
                                          "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
+    recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
+                          "plan without multipliers: none, or the cold start's continuation from the "
+                          "shifted plan", choices=("none", "cold-continuation"))
 
 
 @dataclass(frozen=True)
@@ -229,6 +232,23 @@ class WalkSettings:
     yaw_tolerance: float = param(0.1, "feet yaw within this of the goal yaw", unit="rad", lo=0.0, hi=3.2)
     max_cycles: int = param(200, "cycles before giving up", lo=1, hi=100000)
     settle_cycles: int = param(3, "cycles within tolerance, at rest, that count as reached", lo=1, hi=100)
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """The ROS 2 node: frames, input checks, failures, the log (node.py)."""
+
+    world_frame: str = param("world", "frame of odometry poses, goals and every planned position")
+    base_frame: str = param("root_link", "child frame of the odometry: the floating base")
+    max_state_age: float = param(0.5, "joint states or odometry older than this, against the node's clock, "
+                                 "are stale and not planned from (0: no check)", unit="s", lo=0.0, hi=1e6)
+    contact_height: float = param(0.002, "an estimated contact point this close to the ground, carrying "
+                                  "force in the previous plan, is put on the ground", unit="m", lo=0.0, hi=0.05)
+    max_consecutive_failures: int = param(3, "failed solves in a row after which the node publishes the "
+                                          "safe standing reference", lo=1, hi=1000)
+    log: str = param("", "MCAP log of every input and output ('': none)")
+    status_period: float = param(1.0, "period of dcc_planner/status while waiting", unit="s",
+                                 lo=0.01, hi=60.0)
 
 
 @dataclass(frozen=True)
@@ -258,6 +278,7 @@ class Settings:
     targets: TargetSettings = field(default_factory=TargetSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
     walk: WalkSettings = field(default_factory=WalkSettings)
+    node: NodeSettings = field(default_factory=NodeSettings)
     toy: ToySettings = field(default_factory=ToySettings)
 
     def replace(self, **dotted: Any) -> "Settings":

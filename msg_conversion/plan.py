@@ -36,6 +36,10 @@ class PlanData:
     contact_forces: np.ndarray       # (K, nc, 3) [N], ground on robot
     com: np.ndarray                  # (K, 3) [m]
     footsteps: list = field(default_factory=list)  # [(foot, x, y, yaw)] planned touchdowns
+    base_positions: np.ndarray | None = None        # (K, 3) floating base, world [m]
+    base_quaternions: np.ndarray | None = None      # (K, 4) (w, x, y, z)
+    base_linear_velocities: np.ndarray | None = None   # (K, 3) base frame [m/s]
+    base_angular_velocities: np.ndarray | None = None  # (K, 3) base frame [rad/s]
 
 
 def _time(stamp_ns: int):
@@ -105,6 +109,34 @@ def contact_forces(plan: PlanData) -> Float64MultiArray:
                       MultiArrayDimension(label="axis", size=3, stride=3)]
     msg.data = plan.contact_forces.reshape(-1).tolist()
     return msg
+
+
+def base_trajectory(plan: PlanData, name: str = "base") -> MultiDOFJointTrajectory:
+    """The floating base's pose (world) and twist (base frame, as Odometry's) over the horizon."""
+    msg = _stamp_header(MultiDOFJointTrajectory(), plan)
+    msg.joint_names = [name]
+    for k, t in enumerate(plan.t):
+        x, y, z = (float(v) for v in plan.base_positions[k])
+        qw, qx, qy, qz = (float(v) for v in plan.base_quaternions[k])
+        vx, vy, vz = (float(v) for v in plan.base_linear_velocities[k])
+        wx, wy, wz = (float(v) for v in plan.base_angular_velocities[k])
+        msg.points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[Transform(translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))],
+            velocities=[Twist(linear=Vector3(x=vx, y=vy, z=vz), angular=Vector3(x=wx, y=wy, z=wz))],
+            time_from_start=_duration(t)))
+    return msg
+
+
+def base_trajectory_to_arrays(msg: MultiDOFJointTrajectory):
+    """(t, positions (K, 3), quaternions (K, 4) w-first, linear (K, 3), angular (K, 3), stamp_ns) back."""
+    t = np.array([_seconds(p.time_from_start) for p in msg.points])
+    tr = [p.transforms[0] for p in msg.points]
+    tw = [p.velocities[0] for p in msg.points]
+    pos = np.array([[a.translation.x, a.translation.y, a.translation.z] for a in tr])
+    quat = np.array([[a.rotation.w, a.rotation.x, a.rotation.y, a.rotation.z] for a in tr])
+    lin = np.array([[a.linear.x, a.linear.y, a.linear.z] for a in tw])
+    ang = np.array([[a.angular.x, a.angular.y, a.angular.z] for a in tw])
+    return t, pos, quat, lin, ang, stamp_to_ns(msg.header.stamp)
 
 
 def forces_from_message(msg: Float64MultiArray) -> np.ndarray:
@@ -200,3 +232,20 @@ def contact_points_to_arrays(msg: MultiDOFJointTrajectory) -> tuple[list, np.nda
                     for p in msg.points])
     vel = np.array([[[tw.linear.x, tw.linear.y, tw.linear.z] for tw in p.velocities] for p in msg.points])
     return list(msg.joint_names), pos, vel
+
+
+def plan_messages(plan: PlanData, soles: dict) -> dict:
+    """Every plan output of interfaces.md by topic; `soles` maps 'left'/'right' to (position, rotation, frame)."""
+    out = {"dcc_planner/joint_trajectory": joint_trajectory(plan),
+           "dcc_planner/joint_velocity_command": joint_velocity_command(plan),
+           "dcc_planner/contact_points": contact_points(plan),
+           "dcc_planner/contact_forces": contact_forces(plan)}
+    for foot in ("left", "right"):
+        position, rotation, frame = soles[foot]
+        out[f"dcc_planner/{foot}_foot_wrench"] = foot_wrench(plan, foot, position, rotation, frame)
+    out["dcc_planner/footsteps"] = footsteps(plan)
+    out["dcc_planner/com_trajectory"] = com_path(plan)
+    out["dcc_planner/markers"] = markers(plan)
+    if plan.base_positions is not None:
+        out["dcc_planner/base_trajectory"] = base_trajectory(plan)
+    return out

@@ -1,0 +1,204 @@
+"""``dcc-planner mock-robot``: a state publisher that follows the planner's references kinematically.
+
+It starts standing (the same computed standing configuration as the planner),
+integrates the joint velocities of ``dcc_planner/joint_trajectory`` and the base
+twist of ``dcc_planner/base_trajectory`` (piecewise constant over each plan
+interval, as the plan's forward Euler, eqs. 41-43), and publishes JointState and
+Odometry at ``rate`` Hz.
+
+With ``lockstep`` > 0 it is its own clock (``/clock``; run the planner with
+``use_sim_time``): it advances simulated time by ``lockstep`` seconds each time a
+plan for its current state arrives, then publishes that state and waits, the way
+a simulator runs in lockstep with a slow controller. With ``lockstep`` = 0 it runs
+in real time and holds still once the newest plan's horizon is used up.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+
+from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays
+from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
+
+from .robot_model import RobotModel, rotation_from_quat
+from .settings import Settings
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (w, x, y, z) quaternions."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+class KinematicState:
+    """Base pose, joints and the velocities being applied; integrates a plan's interval velocities."""
+
+    def __init__(self, robot: RobotModel):
+        q = robot.standing_configuration()
+        self.p_B, self.rho, self.s = (np.array(v, dtype=float) for v in robot.planner_state(q))
+        self.v_B, self.omega, self.s_dot = np.zeros(3), np.zeros(3), np.zeros(robot.n_joints)
+
+    def step(self, h: float) -> None:
+        """Advance h seconds with the current velocities (base twist in the base frame)."""
+        self.p_B = self.p_B + h * rotation_from_quat(self.rho) @ self.v_B                # (41)
+        angle = np.linalg.norm(self.omega) * h
+        if angle > 0:
+            axis = self.omega / np.linalg.norm(self.omega)
+            dq = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+            self.rho = quat_multiply(self.rho, dq)
+            self.rho /= np.linalg.norm(self.rho)
+        self.s = self.s + h * self.s_dot                                                # (43)
+
+
+class Plan:
+    """The newest references: joint and base velocities per interval, from the plan's stamp."""
+
+    def __init__(self):
+        self.joints = None      # (names, t, positions, velocities, stamp)
+        self.base = None        # (t, positions, quaternions, linear, angular, stamp)
+
+    def velocities_at(self, t_ns: int, joint_order: list[str]):
+        """(s_dot, v_B, omega) at a time, or None outside the horizon or before both parts arrived."""
+        if self.joints is None or self.base is None or self.joints[4] != self.base[5]:
+            return None
+        names, t, _, vel, stamp = self.joints
+        dt = (t_ns - stamp) * 1e-9
+        if dt < -1e-9 or dt >= t[-1] or len(t) < 2:
+            return None
+        k = min(int(np.floor(dt / (t[1] - t[0]) + 1e-9)), len(t) - 2)
+        index = [names.index(j) for j in joint_order]
+        _, _, _, lin, ang, _ = self.base
+        return vel[k][index], lin[k], ang[k]
+
+
+class MockRobot(Node):
+    """Publishes the state of a kinematic robot that follows the planner's references."""
+
+    def __init__(self, **kwargs):
+        super().__init__("mock_robot", allow_undeclared_parameters=True,
+                         automatically_declare_parameters_from_overrides=False, **kwargs)
+        self.declare_parameter("rate", 100.0, ParameterDescriptor(description="state publishing rate [Hz]"))
+        self.declare_parameter("lockstep", 0.2, ParameterDescriptor(
+            description="simulated seconds advanced per plan received, publishing /clock (0: real time) [s]"))
+        self.declare_parameter("robot_params", "", ParameterDescriptor(
+            description="params file of the planner (its robot.* parameters); empty: the iCub defaults"))
+        path = self.get_parameter("robot_params").value
+        self.settings = _settings_from_file(path) if path else Settings()
+        self.robot = RobotModel(self.settings.robot)
+        self.state = KinematicState(self.robot)
+        self.plan = Plan()
+        self.rate = float(self.get_parameter("rate").value)
+        self.lockstep = float(self.get_parameter("lockstep").value)
+        self.t_ns = 0 if self.lockstep > 0 else self.get_clock().now().nanoseconds
+        self._lock = threading.Lock()
+        self.js_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+        self.odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.lockstep > 0 else None
+        self.create_subscription(JointTrajectory, "dcc_planner/joint_trajectory", self._on_joints, RELIABLE)
+        self.create_subscription(MultiDOFJointTrajectory, "dcc_planner/base_trajectory", self._on_base, RELIABLE)
+        if self.lockstep > 0:
+            self.t_ns = 1_000_000_000          # simulated time starts at 1 s
+            self.create_timer(0.1, self._publish)  # the held state again (sensor QoS may drop one)
+        else:
+            self.create_timer(1.0 / self.rate, self._tick)
+        self.get_logger().info(f"mock {self.settings.robot.name} standing; "
+                               + (f"lockstep {self.lockstep} s per plan" if self.lockstep > 0 else "real time"))
+
+    # ------------------------------------------------------------------ references
+    def _on_joints(self, msg: JointTrajectory) -> None:
+        with self._lock:
+            self.plan.joints = joint_trajectory_to_arrays(msg)
+        self._maybe_advance()
+
+    def _on_base(self, msg: MultiDOFJointTrajectory) -> None:
+        with self._lock:
+            self.plan.base = base_trajectory_to_arrays(msg)
+        self._maybe_advance()
+
+    def _apply(self, t_ns: int) -> None:
+        v = self.plan.velocities_at(t_ns, self.robot.joint_names)
+        st = self.state
+        if v is None:
+            st.s_dot, st.v_B, st.omega = np.zeros_like(st.s), np.zeros(3), np.zeros(3)
+        else:
+            st.s_dot, st.v_B, st.omega = v
+
+    def _maybe_advance(self) -> None:
+        """Lockstep: a complete plan for the current state advances the simulation by one window."""
+        if self.lockstep <= 0:
+            return
+        with self._lock:
+            p = self.plan
+            if p.joints is None or p.base is None or p.joints[4] != p.base[5] or p.joints[4] != self.t_ns:
+                return
+            h_ns = int(round(1e9 / self.rate))
+            end = self.t_ns + int(round(self.lockstep * 1e9))
+            while self.t_ns < end:
+                self._apply(self.t_ns)
+                self.state.step(h_ns * 1e-9)
+                self.t_ns += h_ns
+            self._apply(self.t_ns)
+        self._publish()
+
+    def _tick(self) -> None:
+        with self._lock:
+            now = self.get_clock().now().nanoseconds
+            h = (now - self.t_ns) * 1e-9
+            self._apply(self.t_ns)
+            if 0 < h < 1.0:
+                self.state.step(h)
+            self.t_ns = now
+        self._publish()
+
+    # ------------------------------------------------------------------ state out
+    def _publish(self) -> None:
+        with self._lock:
+            st, t_ns = self.state, self.t_ns
+            if self.clock_pub is not None:
+                c = Clock()
+                c.clock.sec, c.clock.nanosec = divmod(t_ns, 1_000_000_000)
+                self.clock_pub.publish(c)
+            js = JointState()
+            fill_joint_state(js, self.robot.joint_names, st.s, st.s_dot, t_ns)
+            odom = Odometry()
+            fill_odometry(odom, BaseSample(st.p_B, st.rho, st.v_B, st.omega, self.settings.node.world_frame,
+                                           self.settings.node.base_frame, t_ns))
+        self.js_pub.publish(js)
+        self.odom_pub.publish(odom)
+
+
+def _settings_from_file(path: str) -> Settings:
+    from .settings import load_settings
+    return load_settings(path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = None
+    try:
+        node = MockRobot()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

@@ -1,0 +1,90 @@
+"""A solved horizon as the references an inner whole-body QP controller takes (PlanData).
+
+From the plan's states and controls (eq. 76): joint positions and velocities
+u_s, contact points and their velocities (eq. 38), contact forces, the CoM, the
+floating base's pose and twist (eqs. 36, 41), and the planned footsteps: the
+touchdowns that come out of the complementarity in the horizon (no footstep is
+given to the solver). Also the safe standing reference published after
+repeated failures. ROS-free: msg_conversion turns a PlanData into messages.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from msg_conversion.plan import PlanData
+
+from .ocp import DCCProblem
+from .robot_model import quat_rate_map
+
+
+def contact_mask(problem: DCCProblem, X: np.ndarray, foot: str, threshold: float) -> np.ndarray:
+    """(K,) whether a foot carries more than `threshold` [N] with all its points on the ground."""
+    idx = problem.feet_index[foot]
+    f = problem.X.get_np(X, "f")       # (K, 3, nc)
+    p = problem.X.get_np(X, "p")
+    return (f[:, 2, idx].sum(axis=1) > threshold) & (p[:, 2, idx].max(axis=1) < 5e-3)
+
+
+def foot_yaw_from_points(points: np.ndarray) -> float:
+    """Heading of a foot from its four corner points (3, 4), ordered front-left, front-right, back-left, back-right."""
+    front, back = points[:2, :2].mean(axis=1), points[:2, 2:].mean(axis=1)
+    d = front - back
+    return math.atan2(d[1], d[0])
+
+
+def planned_footsteps(problem: DCCProblem, X: np.ndarray) -> list[tuple[str, float, float, float, float]]:
+    """(foot, x, y, yaw, t) of each touchdown in a plan: a foot that was off becomes loaded and down."""
+    threshold = 0.05 * problem.robot.mass * 9.81
+    out = []
+    P = problem.X.get_np(X, "p")
+    for foot in ("left", "right"):
+        on = contact_mask(problem, X, foot, threshold)
+        idx = problem.feet_index[foot]
+        for k in range(1, len(on)):
+            if on[k] and not on[k - 1]:
+                pts = P[k][:, idx]
+                out.append((foot, float(pts[0].mean()), float(pts[1].mean()), foot_yaw_from_points(pts),
+                            k * problem.dt))
+    return sorted(out, key=lambda s: s[4])
+
+
+def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, frame_id: str) -> PlanData:
+    """The references of a plan (states X (N+1, nx), controls U (N, nu)) from its first knot, now."""
+    L, Lu = problem.X, problem.U
+    K = X.shape[0]
+    U_knots = np.concatenate([U, U[-1:]])        # the last knot holds the last interval's controls
+    p_dot = np.array([np.asarray(problem.dynamics(X[k], U_knots[k])).ravel()[L.slices["p"]] for k in range(K)])
+    rho = L.get_np(X, "rho")
+    omega = np.array([2 * quat_rate_map(rho[k]) @ Lu.get_np(U_knots[k], "u_rho") for k in range(K)])   # (36)
+    steps = planned_footsteps(problem, X)
+    return PlanData(
+        stamp_ns=int(stamp_ns), frame_id=frame_id, t=np.arange(K) * problem.dt,
+        joint_names=list(problem.robot.settings.joints), joint_positions=L.get_np(X, "s"),
+        joint_velocities=Lu.get_np(U_knots, "u_s"),
+        contact_names=[cp.name for cp in problem.robot.contact_points],
+        contact_positions=L.get_np(X, "p").swapaxes(1, 2), contact_velocities=p_dot.reshape(K, -1, 3),
+        contact_forces=L.get_np(X, "f").swapaxes(1, 2), com=L.get_np(X, "com"),
+        footsteps=[(foot, x, y, yaw) for foot, x, y, yaw, _ in steps],
+        base_positions=L.get_np(X, "p_B"), base_quaternions=rho / np.linalg.norm(rho, axis=1, keepdims=True),
+        base_linear_velocities=Lu.get_np(U_knots, "v_B"), base_angular_velocities=omega)
+
+
+def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id: str) -> PlanData:
+    """The safe reference: hold the current posture (zero velocities) over the horizon, forces at the
+    standing distribution of the points on the ground (planner_state.standing_forces)."""
+    from .planner_state import standing_forces
+    L = problem.X
+    x = chi.copy()
+    p, com = L.get_np(x, "p"), L.get_np(x, "com")
+    down = p[2] < 5e-3
+    f = np.zeros_like(p)
+    if down.any():
+        f[:, down] = standing_forces(problem, p[:, down], com)
+    L.set_np(x, "f", f)
+    L.set_np(x, "h", np.zeros(6))
+    X = np.repeat(x[None, :], problem.N + 1, axis=0)
+    U = np.zeros((problem.N, problem.nu))
+    return plan_data(problem, X, U, stamp_ns, frame_id)

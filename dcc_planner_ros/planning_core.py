@@ -1,0 +1,109 @@
+"""One planning cycle from an estimated state, with what to publish when a solve fails (ROS-free).
+
+The node and ``dcc-planner replay`` call :meth:`PlanningCore.cycle` with the
+newest joint and base samples (msg_conversion.state) and the goal; it returns
+the references to publish (a PlanData) and what happened. The data flow:
+
+    samples -> chi (planner_state.state_from_estimate, forces carried over from
+    the last plan) -> RecedingHorizonPlanner.plan (warm-started, shifted by the
+    knots elapsed since the last plan) -> plan_output.plan_data
+
+A failed solve publishes the last converged plan shifted by the time elapsed
+(flagged ``previous-plan``); after ``node.max_consecutive_failures`` failures in a
+row, or with no plan left, the safe standing reference (``standing``), and the
+warm start is reset. Nothing non-finite is ever returned.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from msg_conversion.plan import PlanData
+from msg_conversion.state import BaseSample, JointSample
+
+from .ocp import DCCProblem
+from .plan_output import plan_data, standing_plan
+from .planner_state import forces_at, state_from_estimate
+from .receding_horizon import Goal, RecedingHorizonPlanner
+from .robot_model import RobotModel
+from .settings import Settings
+
+
+@dataclass
+class CycleResult:
+    plan: PlanData
+    info: dict
+
+
+class PlanningCore:
+    """The receding-horizon planner fed with estimates; keeps the last plan for forces and failures."""
+
+    def __init__(self, settings: Settings, problem: DCCProblem | None = None, abort: threading.Event | None = None):
+        self.settings = settings
+        self.problem = problem or DCCProblem(RobotModel(settings.robot), settings)
+        if abort is not None:
+            self.problem.abort = abort
+        self.planner = RecedingHorizonPlanner(self.problem)
+        self.last_plan = None           # (X, U, stamp_ns) of the last converged solve
+        self.failures = 0
+        self.frame = settings.node.world_frame
+
+    # ------------------------------------------------------------------ state
+    def state(self, joints: JointSample, base: BaseSample, stamp_ns: int) -> np.ndarray:
+        """chi from the samples; forces from the last plan at this time, or the standing distribution."""
+        forces = None
+        if self.last_plan is not None:
+            X, _, t0 = self.last_plan
+            t = (stamp_ns - t0) * 1e-9
+            if 0 <= t <= self.problem.N * self.problem.dt:
+                forces = forces_at(self.problem, X, t)
+        return state_from_estimate(self.problem, base.position, base.quaternion, joints.positions,
+                                   base.linear_velocity, base.angular_velocity, joints.velocities, forces,
+                                   self.settings.node.contact_height)
+
+    def _knots_since_last(self, stamp_ns: int) -> int:
+        if self.last_plan is None:
+            return 0
+        return max(0, int(round((stamp_ns - self.last_plan[2]) * 1e-9 / self.problem.dt)))
+
+    # ------------------------------------------------------------------ one cycle
+    def cycle(self, joints: JointSample, base: BaseSample, goal: Goal, stamp_ns: int) -> CycleResult:
+        chi = self.state(joints, base, stamp_ns)
+        P = self.problem
+        shift = self._knots_since_last(stamp_ns)
+        sol = self.planner.plan(chi, goal, shift_knots=shift)
+        dist, yaw_err = self.planner.goal_errors(chi, goal)
+        info = {"success": sol.success, "status": sol.status, "solve_time_s": round(sol.solve_time_s, 4),
+                "iterations": sol.iterations, "distance_to_goal_m": round(dist, 4),
+                "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.extra.get("attempts", []))}
+        if sol.success and np.all(np.isfinite(sol.w)):
+            self.failures = 0
+            self.last_plan = (sol.X, sol.U, stamp_ns)
+            info["mode"] = "planning"
+            return CycleResult(plan_data(P, sol.X, sol.U, stamp_ns, self.frame), info)
+        self.failures += 1
+        info["success"] = False
+        info["consecutive_failures"] = self.failures
+        knots = self._knots_since_last(stamp_ns)
+        if self.last_plan is not None and self.failures < self.settings.node.max_consecutive_failures \
+                and knots < P.N:
+            X, U, _ = self.last_plan
+            Xs = np.concatenate([X[knots:], np.repeat(X[-1:], knots, axis=0)])
+            Us = np.concatenate([U[knots:], np.repeat(U[-1:], knots, axis=0)])
+            info["mode"] = "previous-plan"
+            return CycleResult(plan_data(P, Xs, Us, stamp_ns, self.frame), info)
+        self.planner.reset()
+        self.last_plan = None
+        info["mode"] = "standing"
+        return CycleResult(standing_plan(P, chi, stamp_ns, self.frame), info)
+
+    # ------------------------------------------------------------------ for the wrench messages
+    def sole_placements(self, plan: PlanData) -> dict:
+        """'left'/'right' -> (position, rotation, frame name) of the soles at the plan's first knot."""
+        sym, rs = self.problem.sym, self.settings.robot
+        feet = sym.feet(plan.base_positions[0], plan.base_quaternions[0], plan.joint_positions[0])
+        return {"left": (np.asarray(feet[0]).ravel(), np.asarray(feet[1]), rs.left_foot_frame),
+                "right": (np.asarray(feet[2]).ravel(), np.asarray(feet[3]), rs.right_foot_frame)}
