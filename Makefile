@@ -5,7 +5,7 @@ PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   := .venv
 STAMP  := $(VENV)/.installed
 export OMP_NUM_THREADS := 1
-RUN_OUT ?= runs/$(shell date +%Y%m%d-%H%M%S)
+RUN_OUT ?= runs/demo-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: run test venv clean
 
@@ -18,7 +18,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/dcc-planner toy --complementarity all --out $(RUN_OUT)
+	$(VENV)/bin/dcc-planner demo --out $(RUN_OUT)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q --timeout=900 -p no:cacheprovider test

@@ -29,6 +29,7 @@ setup(
         "console_scripts": [
             "dcc-planner = dcc_planner_ros.cli:main",
             "planner_node = dcc_planner_ros.node:main",
+            "mock_robot = dcc_planner_ros.mock_robot:main",
         ],
     },
 )

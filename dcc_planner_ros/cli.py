@@ -6,6 +6,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # Ipopt + MUMPS can deadlock with threads
@@ -125,6 +126,75 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+    from .settings import robot_config_path
+
+    params = Path(args.params) if args.params else robot_config_path(args.robot)
+    out = Path(args.out) if args.out else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
+    summary = run_demo(tuple(args.goal), out, params, time_limit_s=args.time_limit, max_cycles=args.max_cycles,
+                       progress=lambda line: print(line, flush=True))
+    print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']} m "
+          f"after {summary['cycles']} cycles, {len(summary['touchdowns'])} touchdowns, "
+          f"median solve {summary['solve_time_s']['median']:.2f} s")
+    print(f"outputs in {out}: demo.mcap, summary.json, demo.png (node and mock robot output: node.txt, mock.txt)")
+    return 0 if summary["reached"] else 1
+
+
+def cmd_replay(args) -> int:
+    from .progress import Progress
+    from .replay import replay
+    from .settings import load_robot_settings
+
+    settings = load_robot_settings(args.robot, args.params)
+    remap = {}
+    for item in args.topic or []:
+        name, sep, recorded = item.partition(":=")
+        if not sep or not name or not recorded:
+            raise SystemExit(f"dcc-planner replay: error: --topic wants NAME:=RECORDED, got '{item}'")
+        remap[name] = recorded
+    bar = Progress("replay")
+    try:
+        result = replay(Path(args.bag), Path(args.out), settings, remap, progress=bar)
+    except (FileNotFoundError, ValueError) as e:
+        bar.close()
+        print(f"dcc-planner replay: {e}", file=sys.stderr)
+        return 2
+    bar.close()
+    print(f"{result['plans']} plans, {len(result['rejected'])} rejected inputs, plan digest {result['digest'][:16]}; "
+          f"wrote {result['out']}")
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from .mcap_log import recover
+
+    if not Path(args.input).is_file():
+        print(f"dcc-planner recover: no file {args.input}", file=sys.stderr)
+        return 2
+    result = recover(args.input, args.out)
+    total = sum(result["messages"].values())
+    print(f"recovered {total} messages on {len(result['messages'])} topics"
+          f"{' (the incomplete tail dropped)' if result['truncated'] else ''}; wrote {args.out}")
+    return 0
+
+
+def _ros_command(name: str, argv: list[str]) -> int:
+    """``node`` and ``mock-robot`` take ROS arguments (--ros-args ...) and run the node."""
+    if any(a in ("-h", "--help") for a in argv[:1]):
+        doc = {"node": "the planner node (as planner_node): dcc-planner node --ros-args --params-file "
+                       "config/icub.yaml [-p name:=value ...]",
+               "mock-robot": "a kinematic robot that follows the planner's references: dcc-planner mock-robot "
+                             "--ros-args [-p rate:=100.0] [-p lockstep:=0.2] [-p robot_params:=config/icub.yaml]"}
+        print(f"usage: dcc-planner {name} [--ros-args ...]\n\n{doc[name]}")
+        return 0
+    if name == "node":
+        from .node import main as node_main
+        return node_main(["dcc-planner-node", *argv])
+    from .mock_robot import main as mock_main
+    return mock_main(["dcc-planner-mock-robot", *argv])
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcc-planner", description=(
         "Receding-horizon footstep and whole-body planning for humanoids with Dynamic "
@@ -175,12 +245,48 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--cycles", type=int, default=5, help="receding-horizon cycles per planner case (default 5)")
     b.add_argument("--robot", action="append", help="robot(s) to bench (default icub)")
     b.set_defaults(func=cmd_bench)
+
+    sub.add_parser("node", help="the planner node (also planner_node for ros2 run); takes --ros-args", add_help=False)
+    sub.add_parser("mock-robot", help="a state publisher that integrates the planner's references; takes --ros-args",
+                   add_help=False)
+
+    d = sub.add_parser("demo", help="node + mock robot over real DDS on this machine, with a goal sent as RViz would",
+                       description="Runs the planner node and the mock robot as two processes, sends the goal, "
+                                   "prints each cycle, and writes demo.mcap, summary.json and demo.png.")
+    d.add_argument("--goal", nargs=3, type=float, default=[1.0, 0.0, 0.0], metavar=("X", "Y", "YAW"),
+                   help="goal in the world frame (default 1 0 0)")
+    d.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    d.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    d.add_argument("--time-limit", type=float, default=900.0, help="wall-clock limit [s] (default 900)")
+    d.add_argument("--max-cycles", type=int, default=60, help="planning cycles before stopping (default 60)")
+    d.add_argument("--out", help="run folder (default runs/demo-<date>)")
+    d.set_defaults(func=cmd_demo)
+
+    r = sub.add_parser("replay", help="a recorded bag's state and goal messages through the planner, offline",
+                       description="Reads joint_states, odom and goal_pose from a rosbag2 bag (.mcap file, or a "
+                                   "folder with metadata.yaml, MCAP or sqlite3) and writes inputs and plans to OUT.")
+    r.add_argument("bag", help="the bag: a .mcap file or a rosbag2 folder")
+    r.add_argument("--out", required=True, help="the MCAP file to write")
+    r.add_argument("--topic", action="append", metavar="NAME:=RECORDED",
+                   help="read topic NAME (joint_states, odom, goal_pose) from RECORDED (repeatable)")
+    r.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    r.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    r.set_defaults(func=cmd_replay)
+
+    rc = sub.add_parser("recover", help="rebuild a finished, indexed MCAP file from a killed writer's log",
+                        description="Keeps every complete record of IN and writes them, indexed, to OUT.")
+    rc.add_argument("input", metavar="IN.mcap", help="the unfinished log")
+    rc.add_argument("--out", required=True, help="the recovered file")
+    rc.set_defaults(func=cmd_recover)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     from .settings import SettingsError
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("node", "mock-robot"):
+        return _ros_command(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "suite", None) is None and args.command == "bench":

@@ -21,23 +21,20 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
-from geometry_msgs.msg import PoseArray, WrenchStamped
-from nav_msgs.msg import Path
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from std_msgs.msg import Float64MultiArray
-from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
-from visualization_msgs.msg import MarkerArray
 
 from msg_conversion.plan import plan_messages
 from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from_pose, joint_state_to_joints,
                                   odometry_to_base, stamp_to_ns)
 
 from .mcap_log import McapLog
-from .planning_core import PlanningCore
+from .node_topics import INPUT_TOPICS, OUTPUT_TOPICS, type_string
+from .planning_core import PlanningCore, sole_placements
 from .receding_horizon import Goal
 from .settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
 
@@ -54,23 +51,6 @@ def _descriptor(spec) -> ParameterDescriptor:
     elif spec.type is int and spec.lo is not None and spec.hi is not None:
         d.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
     return d
-
-
-INPUT_TOPICS = {"joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
-                "odom": ("nav_msgs/msg/Odometry", "sensor_data"),
-                "goal_pose": ("geometry_msgs/msg/PoseStamped", "reliable")}
-OUTPUT_TOPICS = {
-    "dcc_planner/joint_trajectory": JointTrajectory, "dcc_planner/joint_velocity_command": Float64MultiArray,
-    "dcc_planner/contact_points": MultiDOFJointTrajectory, "dcc_planner/contact_forces": Float64MultiArray,
-    "dcc_planner/left_foot_wrench": WrenchStamped, "dcc_planner/right_foot_wrench": WrenchStamped,
-    "dcc_planner/footsteps": PoseArray, "dcc_planner/com_trajectory": Path,
-    "dcc_planner/markers": MarkerArray, "dcc_planner/base_trajectory": MultiDOFJointTrajectory,
-    "dcc_planner/status": DiagnosticArray}
-
-
-def type_string(cls) -> str:
-    """'pkg/msg/Type' of a message class."""
-    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
 
 
 class PlannerNode(Node):
@@ -121,7 +101,10 @@ class PlannerNode(Node):
         self.create_subscription(Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=inputs)
         self.create_subscription(PoseStamped, "goal_pose", self._on_goal, RELIABLE, callback_group=inputs)
         self.pubs = {topic: self.create_publisher(cls, topic, RELIABLE) for topic, cls in OUTPUT_TOPICS.items()}
-        self.create_timer(ns.status_period, self._publish_status, callback_group=inputs)
+        # the status runs on the steady clock: with use_sim_time a lockstep simulator's clock stands
+        # still while it waits for a plan, and the status must still say what the node is doing
+        self.create_timer(ns.status_period, self._publish_status, callback_group=inputs,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"planner for {self.settings.robot.name}: {len(self.settings.robot.joints)} "
                                f"joints, {self.settings.contact.normal} complementarity"
                                + (f", logging to {ns.log}" if ns.log else ""))
@@ -239,7 +222,7 @@ class PlannerNode(Node):
 
     def _publish_plan(self, plan) -> None:
         now = self._now_ns()
-        for topic, msg in plan_messages(plan, self.core.sole_placements(plan)).items():
+        for topic, msg in plan_messages(plan, sole_placements(self.core.problem, plan)).items():
             self.pubs[topic].publish(msg)
             if self.log is not None:
                 self.log.write(topic, msg, now, plan.stamp_ns)

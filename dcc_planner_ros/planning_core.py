@@ -100,10 +100,10 @@ class PlanningCore:
         info["mode"] = "standing"
         return CycleResult(standing_plan(P, chi, stamp_ns, self.frame), info)
 
-    # ------------------------------------------------------------------ for the wrench messages
-    def sole_placements(self, plan: PlanData) -> dict:
-        """'left'/'right' -> (position, rotation, frame name) of the soles at the plan's first knot."""
-        sym, rs = self.problem.sym, self.settings.robot
-        feet = sym.feet(plan.base_positions[0], plan.base_quaternions[0], plan.joint_positions[0])
-        return {"left": (np.asarray(feet[0]).ravel(), np.asarray(feet[1]), rs.left_foot_frame),
-                "right": (np.asarray(feet[2]).ravel(), np.asarray(feet[3]), rs.right_foot_frame)}
+
+def sole_placements(problem: DCCProblem, plan: PlanData) -> dict:
+    """'left'/'right' -> (position, rotation, frame name) of the soles at a plan's first knot (wrenches)."""
+    rs = problem.robot.settings
+    feet = problem.sym.feet(plan.base_positions[0], plan.base_quaternions[0], plan.joint_positions[0])
+    return {"left": (np.asarray(feet[0]).ravel(), np.asarray(feet[1]), rs.left_foot_frame),
+            "right": (np.asarray(feet[2]).ravel(), np.asarray(feet[3]), rs.right_foot_frame)}

@@ -71,25 +71,80 @@ def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: flo
     return bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
 
 
-def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
-    """Each lift-off then touch-down of a foot, with where it landed."""
-    threshold = 0.05 * problem.robot.mass * 9.81
+def touchdowns_from(times, P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) -> list[dict]:
+    """Each lift-off then touch-down of a foot, with where it landed; P, F are (T, 3, n_c)."""
     out = []
-    for foot in ("left", "right"):
-        idx = problem.feet_index[foot]
+    for foot, idx in feet_index.items():
         was = True
-        for t, chi in zip(times, states):
-            now = foot_contact(problem, chi, foot, threshold)
+        for t, p, f in zip(times, P, F):
+            now = bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
             if now and not was:
-                p = problem.X.get_np(chi, "p")[:, idx].mean(axis=1)
-                out.append({"foot": foot, "t": float(t), "x": float(p[0]), "y": float(p[1])})
+                c = p[:, idx].mean(axis=1)
+                out.append({"foot": foot, "t": float(t), "x": float(c[0]), "y": float(c[1])})
             was = now
     return sorted(out, key=lambda d: d["t"])
 
 
+def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
+    """Touchdowns of a sequence of planner states."""
+    X = problem.X
+    P = np.array([X.get_np(c, "p") for c in states])
+    F = np.array([X.get_np(c, "f") for c in states])
+    return touchdowns_from(times, P, F, problem.feet_index, 0.05 * problem.robot.mass * 9.81)
+
+
+class WalkLog:
+    """walk.mcap: each cycle's robot state (as the node would receive it), the goal, and every output."""
+
+    def __init__(self, path: Path, problem: DCCProblem, settings: Settings):
+        from .mcap_log import McapLog
+        from .node_topics import INPUT_TOPICS, OUTPUT_TOPICS, type_string
+        self.log = McapLog(path)
+        self.problem, self.settings = problem, settings
+        for topic, (msgtype, qos) in INPUT_TOPICS.items():
+            self.log.add_topic(topic, msgtype, qos)
+        for topic, cls in OUTPUT_TOPICS.items():
+            self.log.add_topic(topic, type_string(cls), "reliable")
+
+    def goal(self, goal: Goal, stamp_ns: int) -> None:
+        from geometry_msgs.msg import PoseStamped
+        g = PoseStamped()
+        g.header.frame_id = self.settings.node.world_frame
+        g.header.stamp.sec, g.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        g.pose.position.x, g.pose.position.y = goal.x, goal.y
+        g.pose.orientation.z, g.pose.orientation.w = np.sin(goal.yaw / 2), np.cos(goal.yaw / 2)
+        self.log.write("goal_pose", g, stamp_ns)
+
+    def cycle(self, chi: np.ndarray, sol: Solution, stamp_ns: int) -> None:
+        from msg_conversion.plan import plan_messages
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import JointState
+
+        from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
+        from .plan_output import plan_data
+        from .planning_core import sole_placements
+        P, ns = self.problem, self.settings.node
+        plan = plan_data(P, sol.X, sol.U, stamp_ns, ns.world_frame)
+        js, odom = JointState(), Odometry()
+        fill_joint_state(js, plan.joint_names, P.X.get_np(chi, "s"), plan.joint_velocities[0], stamp_ns)
+        fill_odometry(odom, BaseSample(P.X.get_np(chi, "p_B"), plan.base_quaternions[0],
+                                       plan.base_linear_velocities[0], plan.base_angular_velocities[0],
+                                       ns.world_frame, ns.base_frame, stamp_ns))
+        self.log.write("joint_states", js, stamp_ns)
+        self.log.write("odom", odom, stamp_ns)
+        for topic, msg in plan_messages(plan, sole_placements(P, plan)).items():
+            self.log.write(topic, msg, stamp_ns)
+
+    def close(self) -> None:
+        self.log.close()
+
+
 def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
-             problem: DCCProblem | None = None) -> tuple[dict, WalkRecord]:
-    """Walk from a standing start to the goal; returns summary.json's content and the record."""
+             problem: DCCProblem | None = None, log: bool = True) -> tuple[dict, WalkRecord]:
+    """Walk from a standing start to the goal; returns summary.json's content and the record.
+
+    With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``.
+    """
     t_start = time.perf_counter()
     if problem is None:
         problem = DCCProblem(RobotModel(settings.robot), settings)
@@ -107,8 +162,14 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     failed = 0
     t = 0.0
     committed, offset = None, 0
+    walk_log = WalkLog(out / "walk.mcap", problem, settings) if out is not None and log else None
+    t0_ns = 1_000_000_000       # the log's time starts at 1 s
+    if walk_log is not None:
+        walk_log.goal(goal, t0_ns)
     for cycle in range(w.max_cycles):
         sol = planner.plan(chi, goal)
+        if walk_log is not None:
+            walk_log.cycle(chi, sol if sol.success or committed is None else committed, t0_ns + int(round(t * 1e9)))
         if not sol.success:
             failed += 1
         check = planner.check(sol)
@@ -159,8 +220,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "max_contact_point_error": max(c.max_contact_point_error for c in rec.checks),
         "max_friction_violation": max(c.max_friction_violation for c in rec.checks),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
-        "startup_s": startup_s, "log": None,
+        "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
     }
+    if walk_log is not None:
+        walk_log.close()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -169,28 +232,36 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
 
 
 def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -> None:
-    """Footsteps and CoM path from above; contact forces per foot; feet heights over time."""
+    """walk.png of a walk's record."""
+    X = problem.X
+    P = np.array([X.get_np(c, "p") for c in rec.states])
+    F = np.array([X.get_np(c, "f") for c in rec.states])
+    com = np.array([X.get_np(c, "com") for c in rec.states])
+    plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * 9.81, summary, path)
+
+
+def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet: dict, weight: float,
+             summary: dict, path: Path) -> None:
+    """Footsteps and CoM path from above; contact forces per foot; feet heights over time.
+
+    P, F: contact points and forces (T, 3, n_c) at times t; com (T, 3).
+    """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    X = problem.X
-    t = np.array(rec.t)
-    P = np.array([X.get_np(c, "p") for c in rec.states])      # (T, 3, nc)
-    F = np.array([X.get_np(c, "f") for c in rec.states])
-    com = np.array([X.get_np(c, "com") for c in rec.states])
-    feet = problem.feet_index
     colors = {"left": "tab:blue", "right": "tab:red"}
+    order = [0, 1, 3, 2, 0]
     fig = plt.figure(figsize=(12, 8))
     ax = fig.add_subplot(1, 2, 1)
     for foot, idx in feet.items():
-        order = [0, 1, 3, 2, 0]
-        ax.fill(P[0, 0, [idx[i] for i in order]], P[0, 1, [idx[i] for i in order]], color=colors[foot], alpha=0.15)
+        corners = [idx[i] for i in order]
+        ax.fill(P[0, 0, corners], P[0, 1, corners], color=colors[foot], alpha=0.15, label=f"{foot} start")
         for td in summary["touchdowns"]:
             if td["foot"] == foot:
                 k = int(np.argmin(np.abs(t - td["t"])))
-                ax.fill(P[k, 0, [idx[i] for i in order]], P[k, 1, [idx[i] for i in order]], color=colors[foot],
-                        alpha=0.5, label=f"{foot} touchdowns" if td is summary["touchdowns"][0] or True else None)
+                ax.fill(P[k, 0, corners], P[k, 1, corners], color=colors[foot], alpha=0.5,
+                        label=f"{foot} touchdowns")
         ax.plot(P[:, 0, idx].mean(axis=1), P[:, 1, idx].mean(axis=1), color=colors[foot], lw=0.8)
     ax.plot(com[:, 0], com[:, 1], "k-", lw=1.5, label="CoM")
     g = summary["goal"]
@@ -204,7 +275,7 @@ def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -
     ax2 = fig.add_subplot(2, 2, 2)
     for foot, idx in feet.items():
         ax2.plot(t, F[:, 2, idx].sum(axis=1), color=colors[foot], label=f"{foot} foot")
-    ax2.axhline(problem.robot.mass * 9.81, color="k", ls=":", lw=1, label="m|g|")
+    ax2.axhline(weight, color="k", ls=":", lw=1, label="m|g|")
     ax2.set(ylabel="normal force [N]", title="contact forces per foot")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)

@@ -1,0 +1,158 @@
+"""``dcc-planner demo`` (``make run``): the planner node and the mock robot as two processes over DDS.
+
+The demo starts ``dcc-planner node`` (simulated time, logging to
+``DIR/demo.mcap``) and ``dcc-planner mock-robot`` (lockstep: it advances the
+simulation by one cycle per plan), sends the goal as RViz's goal tool sends it
+(a PoseStamped in the world frame), prints each cycle (cycle, simulated time,
+solve time, distance to goal), and stops when the goal is reached or at the
+limits. It then stops both processes with SIGINT (the node finishes its log) and
+writes ``summary.json`` (the fields of interfaces.md) and ``demo.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .settings import load_settings
+
+
+def _spawn(args: list[str], log: Path) -> subprocess.Popen:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.cli", *args], stdout=open(log, "w"),
+                            stderr=subprocess.STDOUT, env=env)
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            return proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait()
+    return proc.returncode
+
+
+def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_limit_s: float = 900.0,
+             max_cycles: int = 100, progress=print) -> dict:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+    from msg_conversion.state import stamp_to_ns
+
+    settings = load_settings(params)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "demo.mcap"
+    node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
+                   "-p", f"node.log:={log}"], out / "node.txt")
+    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}"], out / "mock.txt")
+    rclpy.init()
+    demo = rclpy.create_node("dcc_planner_demo")
+    reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+    from nav_msgs.msg import Path as PathMsg
+    status, points, forces, coms = [], {}, {}, {}
+    demo.create_subscription(DiagnosticArray, "dcc_planner/status", status.append, reliable)
+    demo.create_subscription(MultiDOFJointTrajectory, "dcc_planner/contact_points",
+                             lambda m: points.__setitem__(stamp_to_ns(m.header.stamp), m), reliable)
+    demo.create_subscription(Float64MultiArray, "dcc_planner/contact_forces",
+                             lambda m: forces.__setitem__(len(forces), m), reliable)
+    demo.create_subscription(PathMsg, "dcc_planner/com_trajectory",
+                             lambda m: coms.__setitem__(stamp_to_ns(m.header.stamp), m), reliable)
+    goal_pub = demo.create_publisher(PoseStamped, "goal_pose", 10)
+    x, y, yaw = goal
+    rows, seen, settled, reached = [], 0, 0, False
+    t0 = time.monotonic()
+    last_goal = -1.0
+    progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
+             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan is a cold start")
+    try:
+        while time.monotonic() - t0 < time_limit_s and len(rows) < max_cycles:
+            rclpy.spin_once(demo, timeout_sec=0.2)
+            if node.poll() is not None or mock.poll() is not None:
+                progress(f"demo: a process ended early (node {node.poll()}, mock {mock.poll()}); see {out}")
+                break
+            values = {kv.key: kv.value for kv in status[-1].status[0].values} if status else {}
+            if "goal_pose" in (status[-1].status[0].message if status else "goal_pose") and \
+                    time.monotonic() - last_goal > 1.0:
+                g = PoseStamped()           # as RViz's 2D goal tool: a pose in the fixed frame
+                g.header.frame_id = settings.node.world_frame
+                g.header.stamp = demo.get_clock().now().to_msg()
+                g.pose.position.x, g.pose.position.y = float(x), float(y)
+                g.pose.orientation.z, g.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+                goal_pub.publish(g)
+                last_goal = time.monotonic()
+            cycles = int(values.get("cycles", 0))
+            if cycles > seen and "solve_time_s" in values:
+                seen = cycles
+                row = {k: values.get(k) for k in ("mode", "status", "solve_time_s", "iterations",
+                                                    "distance_to_goal_m", "yaw_error_rad")}
+                rows.append(row)
+                d, e = float(row["distance_to_goal_m"]), float(row["yaw_error_rad"])
+                progress(f"cycle {cycles:3d}  t {0.2 * cycles:5.1f} s  solve {float(row['solve_time_s']):6.2f} s  "
+                         f"it {row['iterations']:>4}  {row['mode']:13s} distance to goal {d:.3f} m  "
+                         f"yaw error {e:.3f} rad")
+                if d <= settings.walk.goal_tolerance and e <= settings.walk.yaw_tolerance:
+                    settled += 1
+                    if settled >= settings.walk.settle_cycles:
+                        reached = True
+                        break
+                else:
+                    settled = 0
+    finally:
+        demo.destroy_node()
+        rclpy.shutdown()
+        node_rc, mock_rc = _stop(node), _stop(mock)
+    return _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc)
+
+
+def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc) -> dict:
+    """summary.json and demo.png from the messages the demo received."""
+    from msg_conversion.plan import contact_points_to_arrays, forces_from_message
+
+    from .robot_model import RobotModel
+    from .walk import plot_run, touchdowns_from
+    robot = RobotModel(settings.robot)
+    names = [cp.name for cp in robot.contact_points]
+    feet = {foot: [i for i, n in enumerate(names) if n.startswith(foot)] for foot in ("left", "right")}
+    stamps = sorted(points)
+    n = min(len(stamps), len(forces))
+    t = np.array([(s - stamps[0]) * 1e-9 for s in stamps[:n]])
+    P = np.array([contact_points_to_arrays(points[s])[1][0].T for s in stamps[:n]])           # (T, 3, nc)
+    F = np.array([forces_from_message(forces[k])[0].T for k in range(n)])
+    solve = np.array([float(r["solve_time_s"]) for r in rows]) if rows else np.array([np.nan])
+    advance = settings.walk.advance_knots * settings.horizon.dt
+    threshold = 0.05 * robot.mass * 9.81
+    summary = {
+        "robot": settings.robot.name, "complementarity": settings.contact.normal, "planar": settings.contact.planar,
+        "goal": {"x": goal[0], "y": goal[1], "yaw": goal[2]}, "reached": reached,
+        "final_goal_error_m": float(rows[-1]["distance_to_goal_m"]) if rows else None,
+        "final_yaw_error_rad": float(rows[-1]["yaw_error_rad"]) if rows else None,
+        "sim_time_s": len(rows) * advance, "cycles": len(rows), "advance_s": advance,
+        "solve_time_s": {"median": float(np.median(solve)), "p95": float(np.percentile(solve, 95)),
+                         "max": float(np.max(solve))},
+        "real_time_factor": float(np.median(solve)) / advance,
+        "iterations_median": float(np.median([int(r["iterations"]) for r in rows])) if rows else None,
+        "failed_solves": sum(r["mode"] != "planning" for r in rows),
+        "touchdowns": touchdowns_from(t, P, F, feet, threshold) if n else [],
+        "max_complementarity_residual": None, "max_com_consistency_error": None,
+        "log": str(out / "demo.mcap"), "node_exit_code": node_rc, "mock_robot_exit_code": mock_rc,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if n:
+        com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,
+                         coms[s].poses[0].pose.position.z] if s in coms else [np.nan] * 3 for s in stamps[:n]])
+        plot_run(t, P, F, com, feet, robot.mass * 9.81, summary, out / "demo.png")
+    return summary
