@@ -155,7 +155,7 @@ def cmd_replay(args) -> int:
         remap[name] = recorded
     bar = Progress("replay")
     try:
-        result = replay(Path(args.bag), Path(args.out), settings, remap, progress=bar)
+        result = replay(Path(args.bag), Path(args.out), settings, remap, progress=bar, max_plans=args.max_plans)
     except (FileNotFoundError, ValueError) as e:
         bar.close()
         print(f"dcc-planner replay: {e}", file=sys.stderr)
@@ -271,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="read topic NAME (joint_states, odom, goal_pose) from RECORDED (repeatable)")
     r.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
     r.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    r.add_argument("--max-plans", type=int, help="stop after this many planning cycles")
     r.set_defaults(func=cmd_replay)
 
     rc = sub.add_parser("recover", help="rebuild a finished, indexed MCAP file from a killed writer's log",

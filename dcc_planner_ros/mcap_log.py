@@ -121,7 +121,11 @@ def to_rosbags(msg):
         v = getattr(msg, name)
         elem = _element_type(ftype)
         if elem is None:
-            values[name] = to_rosbags(v) if hasattr(v, "get_fields_and_field_types") else v
+            if hasattr(v, "get_fields_and_field_types"):
+                v = to_rosbags(v)
+            elif isinstance(v, bytes) and len(v) == 1:      # rclpy's `byte` fields are bytes
+                v = v[0]
+            values[name] = v
         elif elem in _NUMPY:
             values[name] = np.asarray(v, dtype=_NUMPY[elem])
         elif elem.startswith("string") or elem.startswith("wstring"):

@@ -262,6 +262,8 @@ class PlannerNode(Node):
         self._thread.join(timeout)
         if self.log is not None:
             self.log.close()
+            for err in self.log.errors[:5]:
+                self.get_logger().error(f"log: {err}")
 
 
 def _params_files() -> str:

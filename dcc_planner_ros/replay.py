@@ -33,8 +33,9 @@ def _rclpy_message(rosbags_msg, cls):
     return out
 
 
-def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | None = None, progress=None) -> dict:
-    """Plan through a bag; returns counts and the plans' digest (a hash of every published plan)."""
+def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | None = None, progress=None,
+           max_plans: int | None = None) -> dict:
+    """Plan through a bag (at most `max_plans` cycles); returns counts and the plans' digest (a hash of every plan)."""
     import hashlib
 
     import numpy as np
@@ -95,6 +96,8 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
             stamp = min(joints.stamp_ns, base.stamp_ns)
             if next_plan_ns is not None and stamp < next_plan_ns:
                 continue
+            if max_plans is not None and plans >= max_plans:
+                break
             result = core.cycle(joints, base, goal, stamp)
             plans += 1
             next_plan_ns = stamp + period_ns
