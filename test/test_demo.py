@@ -9,6 +9,7 @@ import sys
 import time
 
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from dcc_planner_ros.node_topics import OUTPUT_TOPICS
@@ -27,9 +28,11 @@ def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
     qos = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
     for topic, cls in OUTPUT_TOPICS.items():
         probe.create_subscription(cls, topic, lambda m, t=topic: got.__setitem__(t, got[t] + 1), qos)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe)
     t0 = time.monotonic()
     while demo.poll() is None and time.monotonic() - t0 < 300:
-        rclpy.spin_once(probe, timeout_sec=0.2)
+        executor.spin_once(timeout_sec=0.2)
     text = demo.communicate(timeout=60)[0]
     probe.destroy_node()
     rclpy.shutdown(context=ctx)
