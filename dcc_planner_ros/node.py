@@ -95,6 +95,7 @@ class PlannerNode(Node):
         self.cycles = 0
         self._goal_changed = False
         self._last_state_stamp: int | None = None
+        self.known_joints: set[str] | None = None      # the URDF's joints, once the model is loaded
         inputs = MutuallyExclusiveCallbackGroup()
         self.create_subscription(JointState, "joint_states", self._on_joint_state, qos_profile_sensor_data,
                                  callback_group=inputs)
@@ -132,7 +133,7 @@ class PlannerNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         self._log_input("joint_states", msg)
         try:
-            sample = joint_state_to_joints(msg, self.settings.robot.joints)
+            sample = joint_state_to_joints(msg, self.settings.robot.joints, self.known_joints)
             self._check_time("joint_states", sample.stamp_ns, self.joints.stamp_ns if self.joints else None)
         except InputError as e:
             return self._reject("joint_states", e)
@@ -187,6 +188,8 @@ class PlannerNode(Node):
     def _planning_loop(self) -> None:
         try:
             self.core = PlanningCore(self.settings, abort=self._stop)
+            full = self.core.problem.robot.full_model
+            self.known_joints = {full.names[i] for i in range(1, full.njoints)}
         except Exception as e:   # a model that cannot be built: say so and stop planning
             self.state = f"cannot build the problem: {e}"
             self.get_logger().error(self.state)

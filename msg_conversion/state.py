@@ -62,9 +62,18 @@ def _finite(values, what: str) -> np.ndarray:
     return arr
 
 
-def joint_state_to_joints(msg, joints: list[str]) -> JointSample:
-    """Positions and velocities of `joints`, by name, from a JointState (any order, extra joints ignored)."""
+def joint_state_to_joints(msg, joints: list[str], known: set[str] | None = None) -> JointSample:
+    """Positions and velocities of `joints`, by name, from a JointState (any order).
+
+    Extra joints of the robot (in `known`, the URDF's joints, but not planned) are ignored;
+    a name the robot does not have is rejected, as is a duplicated or missing name, a
+    length mismatch or a non-finite value.
+    """
     names = list(msg.name)
+    if known is not None:
+        unknown = [n for n in names if n not in known and n not in joints]
+        if unknown:
+            raise InputError(f"joint_states names unknown joint(s) {', '.join(unknown[:5])}")
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
         raise InputError(f"joint_states names {', '.join(dup)} more than once")
@@ -89,7 +98,7 @@ def odometry_to_base(msg, world_frame: str | None = None) -> BaseSample:
     o = msg.pose.pose.orientation
     position = _finite([p.x, p.y, p.z], "odom.pose.position")
     quat = _finite([o.w, o.x, o.y, o.z], "odom.pose.orientation")
-    norm = float(np.linalg.norm(quat))
+    norm = math.hypot(*quat)
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise InputError(f"odom.pose.orientation has norm {norm:.4f}, not a unit quaternion")
     quat = quat / norm
@@ -127,7 +136,7 @@ def goal_from_pose(msg, world_frame: str) -> tuple[float, float, float]:
     p, o = msg.pose.position, msg.pose.orientation
     x, y, _ = _finite([p.x, p.y, p.z], "goal_pose.position")
     w, qx, qy, qz = _finite([o.w, o.x, o.y, o.z], "goal_pose.orientation")
-    norm = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+    norm = math.hypot(w, qx, qy, qz)
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise InputError(f"goal_pose.orientation has norm {norm:.4f}, not a unit quaternion")
     yaw = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))

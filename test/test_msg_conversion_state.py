@@ -76,3 +76,11 @@ def test_goal_as_rviz_sends_it():
     msg.header.frame_id = "map"
     with pytest.raises(InputError, match="'map'"):
         goal_from_pose(msg, "odom")
+
+
+def test_a_joint_the_robot_does_not_have_is_rejected_and_a_known_unplanned_one_ignored():
+    msg = JointState()
+    fill_joint_state(msg, ["a", "b", "c", "d"], [1.0, 2.0, 3.0, 4.0], [0.0] * 4, 0)
+    assert np.allclose(joint_state_to_joints(msg, JOINTS, known={"a", "b", "c", "d"}).positions, [1, 2, 3])
+    with pytest.raises(InputError, match="unknown joint.*d"):
+        joint_state_to_joints(msg, JOINTS, known={"a", "b", "c"})
