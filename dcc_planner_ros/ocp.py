@@ -394,17 +394,29 @@ class DCCProblem:
                 raise ValueError("solver.hessian gauss-newton needs solver.derivatives structured")
             source = nlp
         self.compile_time_s = time.perf_counter() - t0
-        self.solver = ca.nlpsol("dcc", "ipopt", source, opts)
-        if s.warm_start:
-            push, mu0 = s.warm_start_push, s.warm_start_mu
-            warm = {**opts, "ipopt": {**opts["ipopt"], "warm_start_init_point": "yes",
-                                      "warm_start_bound_push": push, "warm_start_mult_bound_push": push,
-                                      "warm_start_slack_bound_push": push, "warm_start_bound_frac": push,
-                                      "warm_start_slack_bound_frac": push, "mu_init": mu0}}
-            self.warm_solver = ca.nlpsol("dcc_warm", "ipopt", source, warm)
-        else:
-            self.warm_solver = self.solver
+        self._source = source
+        self._solvers: dict[tuple[bool, bool], ca.Function] = {}
+        self.solver = self.nlp_solver(warm=False, budget=False)
         self._bounds()
+
+    def nlp_solver(self, warm: bool, budget: bool) -> ca.Function:
+        """The Ipopt solver: `warm` with the warm start's initial point, pushes and barrier; `budget`
+        limited to ``solver.warm_max_cpu_time`` (a cycle), else to ``solver.max_cpu_time``."""
+        key = (warm and self.settings.solver.warm_start, budget)
+        if key not in self._solvers:
+            s, opts = self.settings.solver, self._opts
+            ipopt = dict(opts["ipopt"])
+            if key[0]:
+                push = s.warm_start_push
+                ipopt.update({"warm_start_init_point": "yes", "warm_start_bound_push": push,
+                              "warm_start_mult_bound_push": push, "warm_start_slack_bound_push": push,
+                              "warm_start_bound_frac": push, "warm_start_slack_bound_frac": push,
+                              "mu_init": s.warm_start_mu})
+            if budget:
+                ipopt["max_cpu_time"] = s.warm_max_cpu_time
+            name = "dcc" + ("_warm" if key[0] else "") + ("_cycle" if budget else "")
+            self._solvers[key] = ca.nlpsol(name, "ipopt", self._source, {**opts, "ipopt": ipopt})
+        return self._solvers[key]
 
     def _extra_options(self) -> dict:
         """solver.extra_ipopt_options, 'name=value' separated by ';', numbers parsed."""
@@ -485,26 +497,27 @@ class DCCProblem:
 
     # ------------------------------------------------------------------ solving
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
-              shift_knots: int = 0, warm: bool = True) -> Solution:
+              shift_knots: int = 0, warm: bool = True, budget: bool = False) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
 
         With ``warm`` (and ``solver.warm_start``) Ipopt starts from the guess's multipliers too,
         with small pushes and barrier; without, it starts from the guess's primal only, as cold.
+        Warm solves, and cold ones with ``budget``, stop at ``solver.warm_max_cpu_time``.
         """
         lbx, ubx = self.bounds(chi0)
         args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
-        solver = self.solver
+        use_warm = False
         if guess is not None:
             w0, lam_x, lam_g = self.shift(guess, shift_knots) if shift_knots else (guess.w, guess.lam_x, guess.lam_g)
             w0 = w0.copy()
             w0[:self.nx] = chi0
             args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
-            if warm and self.settings.solver.warm_start:
-                solver = self.warm_solver
+            use_warm = warm
         else:
             X0 = np.repeat(chi0[None, :], self.N + 1, axis=0)
             U0 = np.zeros((self.N, self.nu))
             args["x0"] = self.pack(X0, U0)
+        solver = self.nlp_solver(use_warm, budget)
         t0 = time.perf_counter()
         res = solver(**args)
         dt = time.perf_counter() - t0

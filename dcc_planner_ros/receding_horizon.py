@@ -123,7 +123,8 @@ class RecedingHorizonPlanner:
                         X=Xg, U=Ug, success=False, status="guess", iterations=0, solve_time_s=0.0,
                         cost=0.0, constraint_violation=0.0)
 
-    def _continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool) -> Solution:
+    def _continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool,
+                      budget: bool = False) -> Solution:
         """Solved with the relaxations scaled by each of ``solver.cold_start_relaxations`` in turn.
 
         With ``warm`` the first solve starts with the warm start's small barrier and pushes
@@ -133,7 +134,7 @@ class RecedingHorizonPlanner:
         spent_s, spent_it = 0.0, 0
         for factor in self.settings.solver.cold_start_relaxations[:-1]:
             refs.relaxation = factor
-            guess = self.problem.solve(chi, refs, guess=guess, warm=warm)
+            guess = self.problem.solve(chi, refs, guess=guess, warm=warm, budget=budget)
             warm = True
             spent_s += guess.solve_time_s
             spent_it += guess.iterations
@@ -168,9 +169,9 @@ class RecedingHorizonPlanner:
             attempts.append(sol.status)
         else:
             shift = self._since
-            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift)
+            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
             attempts.append(sol.status)
-            if not sol.success:
+            if not sol.success and sol.status != "User_Requested_Stop":
                 w0 = self.problem.shift(self.previous, shift)[0]
                 X0, U0 = self.problem.unpack(w0)
                 shifted = Solution(w=w0, lam_g=np.zeros_like(self.previous.lam_g),
@@ -178,11 +179,12 @@ class RecedingHorizonPlanner:
                                    status="shifted", iterations=0, solve_time_s=0.0, cost=0.0,
                                    constraint_violation=0.0)
                 spent_s, spent_it = sol.solve_time_s, sol.iterations
-                sol = self.problem.solve(chi, refs, guess=shifted, warm=False)
+                sol = self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True)
                 attempts.append(sol.status)
-                if not sol.success and self.settings.solver.recovery == "cold-continuation":
+                if not sol.success and sol.status != "User_Requested_Stop" \
+                        and self.settings.solver.recovery == "cold-continuation":
                     spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
-                    sol = self._continuation(chi, refs, shifted, warm=False)
+                    sol = self._continuation(chi, refs, shifted, warm=False, budget=True)
                     attempts.append(sol.status)
                 sol.solve_time_s += spent_s
                 sol.iterations += spent_it

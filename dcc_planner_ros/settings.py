@@ -195,6 +195,9 @@ class SolverSettings:
     max_iterations: int = param(1000, "Ipopt max_iter per solve (a cold start from standing takes 850-2300)",
                                 lo=1, hi=100000)
     max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
+    warm_max_cpu_time: float = param(30.0, "Ipopt max_cpu_time of each warm-started solve and of each "
+                                     "recovery attempt after a failed one: a receding-horizon cycle's budget",
+                                     unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
     derivatives: str = param("structured", "structured: one interval's derivatives compiled to C and "
