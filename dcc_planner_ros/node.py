@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -88,7 +89,8 @@ class PlannerNode(Node):
         self.joints: JointSample | None = None
         self.base: BaseSample | None = None
         self.goal: Goal | None = None
-        self.input_errors: dict[str, str] = {}      # topic -> the last rejection's reason
+        self.input_errors: dict[str, float] = {}    # "topic: reason" -> when it was last seen (monotonic)
+        self.received: dict[str, int] = {}          # messages taken per input topic
         self.rejected = 0
         self.state = "building the problem"
         self.last_cycle: dict = {}
@@ -117,15 +119,20 @@ class PlannerNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _log_input(self, topic: str, msg) -> None:
+        self.received[topic] = self.received.get(topic, 0) + 1
         if self.log is not None:
             self.log.write(topic, msg, self._now_ns(), stamp_to_ns(msg.header.stamp))
 
     def _reject(self, topic: str, err: Exception) -> None:
         self.rejected += 1
-        self.input_errors[topic] = str(err)
+        self.input_errors[f"{topic}: {err}"] = time.monotonic()
         self.get_logger().warning(f"{topic} rejected: {err}", throttle_duration_sec=2.0)
 
     def _check_time(self, topic: str, stamp_ns: int, previous: int | None) -> None:
+        max_age = self.settings.node.max_state_age
+        age = (self._now_ns() - stamp_ns) * 1e-9
+        if max_age > 0 and age > max_age:
+            raise InputError(f"{topic} is {age:.3f} s old (node.max_state_age {max_age} s)")
         if previous is not None and stamp_ns < previous:
             raise InputError(f"{topic} stamp {stamp_ns * 1e-9:.3f} s is older than the last one "
                              f"({previous * 1e-9:.3f} s): time went backwards")
@@ -139,7 +146,6 @@ class PlannerNode(Node):
             return self._reject("joint_states", e)
         with self._wake:
             self.joints = sample
-            self.input_errors.pop("joint_states", None)
             self._wake.notify()
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -151,7 +157,6 @@ class PlannerNode(Node):
             return self._reject("odom", e)
         with self._wake:
             self.base = sample
-            self.input_errors.pop("odom", None)
             self._wake.notify()
 
     def _on_goal(self, msg: PoseStamped) -> None:
@@ -163,7 +168,6 @@ class PlannerNode(Node):
         with self._wake:
             self.goal = Goal(x, y, yaw)
             self._goal_changed = True
-            self.input_errors.pop("goal_pose", None)
             self._wake.notify()
         self.get_logger().info(f"goal ({x:.3f}, {y:.3f}, yaw {yaw:.3f}) in {msg.header.frame_id}")
 
@@ -204,11 +208,11 @@ class PlannerNode(Node):
             age = (self._now_ns() - stamp) * 1e-9
             max_age = self.settings.node.max_state_age
             if max_age > 0 and age > max_age:
-                self.input_errors["state"] = f"state is {age:.3f} s old (node.max_state_age {max_age} s): not planned from"
-                self.get_logger().warning(self.input_errors["state"], throttle_duration_sec=2.0)
+                reason = f"state is {age:.3f} s old (node.max_state_age {max_age} s): not planned from"
+                self.input_errors[reason] = time.monotonic()
+                self.get_logger().warning(reason, throttle_duration_sec=2.0)
                 self._last_state_stamp = stamp
                 continue
-            self.input_errors.pop("state", None)
             self._last_state_stamp = stamp
             self.state = "planning"
             try:
@@ -244,9 +248,15 @@ class PlannerNode(Node):
             st.level, st.message = DiagnosticStatus.WARN, f"{info.get('mode')}: {info.get('status', '')}"
         else:
             st.level, st.message = DiagnosticStatus.WARN, self.state
-        if self.input_errors:
+        # the rejections of the last few seconds, each once, newest first
+        window = max(2.0, 2 * self.settings.node.status_period)
+        now = time.monotonic()
+        recent = sorted((t, k) for k, t in list(self.input_errors.items()) if now - t <= window)
+        for k in [k for k, t in list(self.input_errors.items()) if now - t > window]:
+            self.input_errors.pop(k, None)
+        if recent:
             st.level = max(st.level, DiagnosticStatus.WARN)
-            st.message += "; rejected input: " + "; ".join(f"{k}: {v}" for k, v in self.input_errors.items())
+            st.message += "; rejected input: " + "; ".join(k for _, k in list(reversed(recent))[:8])
         values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
                   "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected, **info}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

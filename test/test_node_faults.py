@@ -1,0 +1,180 @@
+"""Bad input and overload over real DDS: each bad message named in dcc_planner/status and dropped, the
+last valid state kept, the node planning on; state at 1 kHz during a solve with bounded memory and
+queues; every published number finite; every message the node took in its log."""
+
+import math
+import random
+import resource
+import threading
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+
+from dcc_planner_ros.node import PlannerNode
+from dcc_planner_ros.node_topics import OUTPUT_TOPICS
+from dcc_planner_ros.robot_model import RobotModel
+from dcc_planner_ros.settings import Settings
+from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
+
+
+def _numbers(msg):
+    """Every float of a message, recursively."""
+    out = []
+    for name in msg.get_fields_and_field_types():
+        v = getattr(msg, name)
+        if hasattr(v, "get_fields_and_field_types"):
+            out += _numbers(v)
+        elif isinstance(v, float):
+            out.append(v)
+        elif isinstance(v, (list, tuple)) and v and hasattr(v[0], "get_fields_and_field_types"):
+            for x in v:
+                out += _numbers(x)
+        elif hasattr(v, "__len__") and not isinstance(v, (str, bytes)) and len(v) and isinstance(v[0], float):
+            out += list(v)
+    return out
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+
+
+def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
+    log = tmp_path / "faults.mcap"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(100, 200))
+    planner = PlannerNode(context=ctx, parameter_overrides=[Parameter("node.log", value=str(log)),
+                                                            Parameter("node.status_period", value=0.2)])
+    probe = rclpy.create_node("probe", context=ctx)
+    statuses, outputs = [], {t: [] for t in OUTPUT_TOPICS}
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    for topic, cls in OUTPUT_TOPICS.items():
+        probe.create_subscription(cls, topic, lambda m, t=topic: outputs[t].append(m), reliable)
+    js_pub = probe.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+    odom_pub = probe.create_publisher(Odometry, "odom", qos_profile_sensor_data)
+    goal_pub = probe.create_publisher(PoseStamped, "goal_pose", 10)
+    executor = MultiThreadedExecutor(num_threads=3, context=ctx)
+    executor.add_node(planner)
+    executor.add_node(probe)
+    threading.Thread(target=executor.spin, daemon=True).start()
+
+    robot = RobotModel(Settings().robot)
+    p_B, rho, s = robot.planner_state(robot.standing_configuration())
+    names = robot.joint_names
+    rate = {"hz": 1000.0}
+    published = {"joint_states": 0, "odom": 0}
+    last_stamp = {"ns": 0}
+    stop = threading.Event()
+
+    def state_now(stamp):
+        js, od = JointState(), Odometry()
+        fill_joint_state(js, names, s, np.zeros(len(names)), stamp)
+        fill_odometry(od, BaseSample(np.array(p_B), np.array(rho), np.zeros(3), np.zeros(3), "world", "root_link",
+                                     stamp))
+        return js, od
+
+    def publish_states():
+        while not stop.is_set():
+            stamp = probe.get_clock().now().nanoseconds
+            js, od = state_now(stamp)
+            js_pub.publish(js)
+            odom_pub.publish(od)
+            published["joint_states"] += 1
+            published["odom"] += 1
+            last_stamp["ns"] = stamp
+            time.sleep(1.0 / rate["hz"])
+
+    def goal(frame="world", qw=1.0):
+        g = PoseStamped()
+        g.header.frame_id = frame
+        g.pose.position.x, g.pose.orientation.w = 1.0, qw
+        return g
+
+    threading.Thread(target=publish_states, daemon=True).start()
+    t0 = time.monotonic()
+    while planner.goal is None and time.monotonic() - t0 < 30:
+        goal_pub.publish(goal())
+        time.sleep(0.2)
+    while planner.state != "planning" and time.monotonic() - t0 < 60:   # the cold solve has begun
+        time.sleep(0.05)
+    valid_goal = planner.goal
+    rss0, max_pending = _rss_mb(), 0
+    # bad messages, one kind each, while the 1 kHz state goes on and the solve runs
+    now = probe.get_clock().now().nanoseconds
+    bad_js = []
+    js, _ = state_now(now)
+    js.position[3] = math.nan
+    bad_js.append((js, "non-finite"))
+    js, _ = state_now(now)
+    js.name[0] = "tail_joint"
+    bad_js.append((js, "unknown joint"))
+    js, _ = state_now(now)
+    js.name[1] = js.name[0]
+    bad_js.append((js, "more than once"))
+    js, _ = state_now(now)
+    js.position = js.position[:-2]
+    bad_js.append((js, "positions"))
+    js, _ = state_now(now - 5 * 10**9)
+    bad_js.append((js, "s old"))
+    _, od = state_now(now)
+    od.pose.pose.orientation.w = 1.5
+    bad_odom = [(od, "not a unit quaternion")]
+    for _ in range(3):            # sensor-data QoS is best effort: each bad message is sent three times
+        for msg, _ in bad_js:
+            js_pub.publish(msg)
+            time.sleep(0.1)
+        for msg, _ in bad_odom:
+            odom_pub.publish(msg)
+            time.sleep(0.1)
+    goal_pub.publish(goal(frame="map"))
+    time.sleep(0.3)
+    t_load = time.monotonic()
+    while time.monotonic() - t_load < 6.0:
+        max_pending = max(max_pending, planner.log.pending())
+        time.sleep(0.01)
+    rss1 = _rss_mb()
+    newest_gap_ms = (last_stamp["ns"] - planner.joints.stamp_ns) * 1e-6
+    during_solve = planner.cycles == 0
+    rate["hz"] = 100.0
+    while planner.cycles < 2 and time.monotonic() - t0 < 240:
+        time.sleep(0.1)
+    stop.set()
+    time.sleep(1.0)
+    cycles, received = planner.cycles, dict(planner.received)
+    planner.close()
+    executor.shutdown()
+    planner.destroy_node()
+    probe.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+    texts = " | ".join(m.status[0].message for m in outputs["dcc_planner/status"])
+    rejected = sorted({m.status[0].message.split("rejected input: ")[-1] for m in outputs["dcc_planner/status"]
+                       if "rejected" in m.status[0].message})
+    for _, words in bad_js + bad_odom:
+        assert words in texts, f"'{words}' not reported in status: {rejected[:4]}"
+    assert "goal_pose is in frame 'map'" in texts
+    assert planner.goal == valid_goal, "the bad goal was dropped, the valid one kept"
+    assert cycles >= 2, f"the node kept planning ({cycles} cycles)"
+    # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
+    assert during_solve, "the load ran during the cold solve"
+    assert newest_gap_ms < 100.0, f"the kept state is {newest_gap_ms:.1f} ms behind the newest"
+    assert received["joint_states"] > 0.5 * published["joint_states"]
+    assert rss1 - rss0 < 50.0, f"memory grew {rss1 - rss0:.1f} MB"
+    assert max_pending < 5000, f"log queue reached {max_pending}"
+    # no NaN ever published
+    for topic, msgs in outputs.items():
+        for m in msgs:
+            assert all(math.isfinite(x) for x in _numbers(m)), topic
+    # every message the node took is in its log
+    with AnyReader([log]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts["joint_states"] == received["joint_states"] and counts["odom"] == received["odom"]
+    assert counts["goal_pose"] == received["goal_pose"]
