@@ -117,6 +117,8 @@ dcc_planner:
       max_iterations: 1000
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
+      # Ipopt max_cpu_time of each warm-started solve and of each recovery attempt after a failed one: a receding-horizon cycle's budget [s]
+      warm_max_cpu_time: 30.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
       # structured: one interval's derivatives compiled to C and assembled; casadi: CasADi differentiates the whole horizon (virtual machine) (structured | casadi)
@@ -141,6 +143,8 @@ dcc_planner:
       first_guess: unload-left
       # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
       cold_start_relaxations: [3.0, 1.0]
+      # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
+      recovery: cold-continuation
     walk:
       # knots the horizon advances per cycle
       advance_knots: 2
@@ -152,6 +156,21 @@ dcc_planner:
       max_cycles: 200
       # cycles within tolerance, at rest, that count as reached
       settle_cycles: 3
+    node:
+      # frame of odometry poses, goals and every planned position
+      world_frame: world
+      # child frame of the odometry: the floating base
+      base_frame: root_link
+      # joint states or odometry older than this, against the node's clock, are stale and not planned from (0: no check) [s]
+      max_state_age: 0.5
+      # an estimated contact point this close to the ground, carrying force in the previous plan, is put on the ground [m]
+      contact_height: 0.002
+      # failed solves in a row after which the node publishes the safe standing reference
+      max_consecutive_failures: 3
+      # MCAP log of every input and output: a path, 'auto' (a new file under $ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none
+      log: auto
+      # period of dcc_planner/status while waiting [s]
+      status_period: 1.0
     toy:
       # mass m [kg]
       mass: 0.2

@@ -77,7 +77,8 @@ class PlannerNode(Node):
         flat = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.settings = settings_from_flat(flat, source=_params_files())
         ns = self.settings.node
-        self.log = McapLog(ns.log) if ns.log else None
+        self.log_path = _log_path(ns.log)
+        self.log = McapLog(self.log_path) if self.log_path else None
         if self.log is not None:
             for topic, (msgtype, qos) in INPUT_TOPICS.items():
                 self.log.add_topic(topic, msgtype, qos)
@@ -110,7 +111,7 @@ class PlannerNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"planner for {self.settings.robot.name}: {len(self.settings.robot.joints)} "
                                f"joints, {self.settings.contact.normal} complementarity"
-                               + (f", logging to {ns.log}" if ns.log else ""))
+                               + (f", logging to {self.log_path}" if self.log_path else ""))
         self._thread = threading.Thread(target=self._planning_loop, name="dcc-planning", daemon=True)
         self._thread.start()
 
@@ -277,6 +278,16 @@ class PlannerNode(Node):
             self.log.close()
             for err in self.log.errors[:5]:
                 self.get_logger().error(f"log: {err}")
+
+
+def _log_path(setting: str) -> str:
+    """node.log: '' none, 'auto' a new dated file in the ROS log folder, else the path itself."""
+    if setting != "auto":
+        return setting
+    import os
+    folder = os.environ.get("ROS_LOG_DIR") or os.path.join(os.environ.get("ROS_HOME", os.path.expanduser("~/.ros")),
+                                                             "log")
+    return os.path.join(folder, time.strftime("dcc_planner_%Y%m%d-%H%M%S.mcap"))
 
 
 def _params_files() -> str:

@@ -249,7 +249,8 @@ class NodeSettings:
                                   "force in the previous plan, is put on the ground", unit="m", lo=0.0, hi=0.05)
     max_consecutive_failures: int = param(3, "failed solves in a row after which the node publishes the "
                                           "safe standing reference", lo=1, hi=1000)
-    log: str = param("", "MCAP log of every input and output ('': none)")
+    log: str = param("auto", "MCAP log of every input and output: a path, 'auto' (a new file under "
+                     "$ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none")
     status_period: float = param(1.0, "period of dcc_planner/status while waiting", unit="s",
                                  lo=0.01, hi=60.0)
 

@@ -124,6 +124,11 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     bad_js.append((js, "positions"))
     js, _ = state_now(now - 5 * 10**9)
     bad_js.append((js, "s old"))
+    js, _ = state_now(now - 300_000_000)      # fresh enough, but before the last valid one
+    bad_js.append((js, "time went backwards"))
+    js, _ = state_now(now)
+    js.name, js.position, js.velocity = js.name[1:], js.position[1:], js.velocity[1:]
+    bad_js.append((js, "lacks the planned joint"))
     _, od = state_now(now)
     od.pose.pose.orientation.w = 1.5
     bad_odom = [(od, "not a unit quaternion")]

@@ -105,3 +105,17 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     # the executed states carry the weight: the kinematic robot keeps the plan's forces
     for chi in rec.states:
         assert abs(problem.X.get_np(chi, "f")[2].sum() - problem.robot.mass * 9.81) < 0.1 * problem.robot.mass * 9.81
+    # walk.mcap: each cycle's state and every output, read back by rosbags and the indexed mcap reader
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    log = tmp_path / "walk.mcap"
+    assert doc["log"] == str(log)
+    with AnyReader([log]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        js = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(
+            connections=[c for c in reader.connections if c.topic == "joint_states"])]
+    assert counts["joint_states"] == counts["odom"] == counts["dcc_planner/joint_trajectory"] == 2
+    assert counts["goal_pose"] == 1
+    assert np.allclose(js[1].position, problem.X.get_np(rec.states[1], "s"))
+    with open(log, "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count == sum(counts.values())
