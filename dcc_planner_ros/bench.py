@@ -124,6 +124,8 @@ PLANNER_CASES = {
     "exact Hessian (structured, compiled)": {"solver.hessian": "exact"},
     "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
     "limited-memory Hessian (structured, compiled)": {"solver.hessian": "limited-memory"},
+    "exact Hessian, 10 knots of 0.2 s": {"horizon.knots": 10, "horizon.dt": 0.2, "walk.advance_knots": 1},
+    "exact Hessian, 15 knots of 0.1 s": {"horizon.knots": 15},
 }
 
 

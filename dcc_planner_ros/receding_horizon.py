@@ -103,11 +103,11 @@ class RecedingHorizonPlanner:
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing)
 
     # ------------------------------------------------------------------ solving
-    def _first_guess(self, chi0: np.ndarray) -> Solution:
+    def _first_guess(self, chi0: np.ndarray, mode: str | None = None) -> Solution:
         """The cold start's guess: chi0 at every knot, one foot's forces moved to the other foot."""
         P, X = self.problem, self.problem.X
         g = chi0.copy()
-        mode = self.settings.solver.first_guess
+        mode = self.settings.solver.first_guess if mode is None else mode
         if mode != "standing":
             f = X.get_np(g, "f").copy()
             unload = mode.split("-")[1]
@@ -124,7 +124,7 @@ class RecedingHorizonPlanner:
                         cost=0.0, constraint_violation=0.0)
 
     def _continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool,
-                      budget: bool = False) -> Solution:
+                      budget: bool = False, relaxations: list | None = None) -> Solution:
         """Solved with the relaxations scaled by each of ``solver.cold_start_relaxations`` in turn.
 
         With ``warm`` the first solve starts with the warm start's small barrier and pushes
@@ -132,7 +132,8 @@ class RecedingHorizonPlanner:
         the plan steps (with Ipopt's default barrier, measured, the first plan stood still).
         """
         spent_s, spent_it = 0.0, 0
-        for factor in self.settings.solver.cold_start_relaxations[:-1]:
+        relaxations = self.settings.solver.cold_start_relaxations if relaxations is None else relaxations
+        for factor in relaxations[:-1]:
             refs.relaxation = factor
             guess = self.problem.solve(chi, refs, guess=guess, warm=warm, budget=budget)
             warm = True
@@ -142,6 +143,25 @@ class RecedingHorizonPlanner:
         sol = self.problem.solve(chi, refs, guess=guess, warm=warm)
         sol.solve_time_s += spent_s
         sol.iterations += spent_it
+        return sol
+
+    def _cold_start(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
+        """The first solve: the continuation from the first guess; if it fails, a longer continuation
+        (x10 first), then the mirrored guess (the other foot unloaded). Measured: with some
+        references (a desired CoM speed of 0.15 m/s) the configured continuation ended in
+        restoration failure, identically every cycle."""
+        mode = self.settings.solver.first_guess
+        mirrored = {"unload-left": "unload-right", "unload-right": "unload-left"}.get(mode, mode)
+        tries = [(mode, None), (mode, [10.0, *self.settings.solver.cold_start_relaxations]), (mirrored, None)]
+        spent_s, spent_it = 0.0, 0
+        for guess_mode, relaxations in tries:
+            sol = self._continuation(chi, refs, self._first_guess(chi, guess_mode), warm=True,
+                                     relaxations=relaxations)
+            attempts.append(sol.status)
+            spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
+            if sol.success or sol.status == "User_Requested_Stop":
+                break
+        sol.solve_time_s, sol.iterations = spent_s, spent_it
         return sol
 
     def reset(self) -> None:
@@ -165,8 +185,7 @@ class RecedingHorizonPlanner:
                 self.reset()   # the last converged plan is used up
         attempts = []
         if self.previous is None:
-            sol = self._continuation(chi, refs, self._first_guess(chi), warm=True)
-            attempts.append(sol.status)
+            sol = self._cold_start(chi, refs, attempts)
         else:
             shift = self._since
             sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)

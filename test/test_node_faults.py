@@ -52,7 +52,8 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=random.randint(100, 200))
     planner = PlannerNode(context=ctx, parameter_overrides=[Parameter("node.log", value=str(log)),
-                                                            Parameter("node.status_period", value=0.2)])
+                                                            Parameter("node.status_period", value=0.2),
+                                                            Parameter("solver.warm_max_cpu_time", value=3.0)])
     probe = rclpy.create_node("probe", context=ctx)
     statuses, outputs = [], {t: [] for t in OUTPUT_TOPICS}
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -69,20 +70,23 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     robot = RobotModel(Settings().robot)
     p_B, rho, s = robot.planner_state(robot.standing_configuration())
     names = robot.joint_names
-    rate = {"hz": 1000.0}
+    rate = {"hz": 1000.0, "paused": False}
     published = {"joint_states": 0, "odom": 0}
     last_stamp = {"ns": 0}
     stop = threading.Event()
 
-    def state_now(stamp):
+    def state_now(stamp, spin=0.0):
         js, od = JointState(), Odometry()
         fill_joint_state(js, names, s, np.zeros(len(names)), stamp)
-        fill_odometry(od, BaseSample(np.array(p_B), np.array(rho), np.zeros(3), np.zeros(3), "world", "root_link",
-                                     stamp))
+        fill_odometry(od, BaseSample(np.array(p_B), np.array(rho), np.zeros(3), np.array([0.0, 0.0, spin]), "world",
+                                     "root_link", stamp))
         return js, od
 
     def publish_states():
         while not stop.is_set():
+            if rate["paused"]:
+                time.sleep(0.01)
+                continue
             stamp = probe.get_clock().now().nanoseconds
             js, od = state_now(stamp)
             js_pub.publish(js)
@@ -108,36 +112,55 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     valid_goal = planner.goal
     rss0, max_pending = _rss_mb(), 0
     # bad messages, one kind each, while the 1 kHz state goes on and the solve runs
-    now = probe.get_clock().now().nanoseconds
-    bad_js = []
-    js, _ = state_now(now)
-    js.position[3] = math.nan
-    bad_js.append((js, "non-finite"))
-    js, _ = state_now(now)
-    js.name[0] = "tail_joint"
-    bad_js.append((js, "unknown joint"))
-    js, _ = state_now(now)
-    js.name[1] = js.name[0]
-    bad_js.append((js, "more than once"))
-    js, _ = state_now(now)
-    js.position = js.position[:-2]
-    bad_js.append((js, "positions"))
-    js, _ = state_now(now - 5 * 10**9)
-    bad_js.append((js, "s old"))
-    js, _ = state_now(now - 300_000_000)      # fresh enough, but before the last valid one
-    bad_js.append((js, "time went backwards"))
-    js, _ = state_now(now)
-    js.name, js.position, js.velocity = js.name[1:], js.position[1:], js.velocity[1:]
-    bad_js.append((js, "lacks the planned joint"))
-    _, od = state_now(now)
-    od.pose.pose.orientation.w = 1.5
-    bad_odom = [(od, "not a unit quaternion")]
+    def clock():
+        return probe.get_clock().now().nanoseconds
+
+    def nan_position():
+        js, _ = state_now(clock())
+        js.position[3] = math.nan
+        return js
+
+    def unknown_joint():
+        js, _ = state_now(clock())
+        js.name[0] = "tail_joint"
+        return js
+
+    def duplicated():
+        js, _ = state_now(clock())
+        js.name[1] = js.name[0]
+        return js
+
+    def short_arrays():
+        js, _ = state_now(clock())
+        js.position = js.position[:-2]
+        return js
+
+    def stale():
+        return state_now(clock() - 5 * 10**9)[0]
+
+    def backwards():               # fresh enough, but before the last valid one
+        return state_now(clock() - 300_000_000)[0]
+
+    def missing():
+        js, _ = state_now(clock())
+        js.name, js.position, js.velocity = js.name[1:], js.position[1:], js.velocity[1:]
+        return js
+
+    def bad_quaternion():
+        _, od = state_now(clock())
+        od.pose.pose.orientation.w = 1.5
+        return od
+
+    bad_js = [(nan_position, "non-finite"), (unknown_joint, "unknown joint"), (duplicated, "more than once"),
+              (short_arrays, "positions"), (stale, "s old"), (backwards, "time went backwards"),
+              (missing, "lacks the planned joint")]
+    bad_odom = [(bad_quaternion, "not a unit quaternion")]
     for _ in range(3):            # sensor-data QoS is best effort: each bad message is sent three times
-        for msg, _ in bad_js:
-            js_pub.publish(msg)
+        for make, _ in bad_js:
+            js_pub.publish(make())
             time.sleep(0.1)
-        for msg, _ in bad_odom:
-            odom_pub.publish(msg)
+        for make, _ in bad_odom:
+            odom_pub.publish(make())
             time.sleep(0.1)
     goal_pub.publish(goal(frame="map"))
     time.sleep(0.3)
@@ -149,7 +172,22 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     newest_gap_ms = (last_stamp["ns"] - planner.joints.stamp_ns) * 1e-6
     during_solve = planner.cycles == 0
     rate["hz"] = 100.0
-    while planner.cycles < 2 and time.monotonic() - t0 < 240:
+    while planner.cycles < 1 and time.monotonic() - t0 < 240:
+        time.sleep(0.1)
+    # a failed solve: a base spinning at 20 rad/s (valid, finite, but beyond eq. 56's bound)
+    rate["paused"] = True
+    time.sleep(0.2)
+    for _ in range(3):
+        js, od = state_now(probe.get_clock().now().nanoseconds, spin=20.0)
+        js_pub.publish(js)
+        odom_pub.publish(od)
+        time.sleep(0.05)
+    while planner.last_cycle.get("success", True) and time.monotonic() - t0 < 300:
+        time.sleep(0.1)
+    failed_cycle = dict(planner.last_cycle)
+    rate["paused"] = False
+    target = planner.cycles + 2
+    while planner.cycles < target and time.monotonic() - t0 < 400:
         time.sleep(0.1)
     stop.set()
     time.sleep(1.0)
@@ -167,7 +205,9 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
         assert words in texts, f"'{words}' not reported in status: {rejected[:4]}"
     assert "goal_pose is in frame 'map'" in texts
     assert planner.goal == valid_goal, "the bad goal was dropped, the valid one kept"
-    assert cycles >= 2, f"the node kept planning ({cycles} cycles)"
+    assert failed_cycle.get("mode") == "previous-plan" and failed_cycle.get("success") is False, failed_cycle
+    assert "previous-plan" in texts, "the failed solve is flagged in the status"
+    assert cycles >= 4, f"the node kept planning ({cycles} cycles)"
     # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
     assert during_solve, "the load ran during the cold solve"
     assert newest_gap_ms < 100.0, f"the kept state is {newest_gap_ms:.1f} ms behind the newest"
