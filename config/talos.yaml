@@ -101,10 +101,10 @@ dcc_planner:
     targets:
       # h*: desired swing height of the contact points (eq. 66) [m]
       swing_height: 0.02
-      # |x'*|: desired CoM speed towards the target (eq. 58) [m/s]
-      com_speed: 0.1
-      # how far ahead of the current mean contact point its target is put, towards the goal, each cycle [m]
-      target_step: 0.15
+      # |x'*|: desired CoM speed towards the target (eq. 58); the authors asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one step in 5 s, 0.15 walked there at 0.073 m/s [m/s]
+      com_speed: 0.15
+      # how far ahead of the current mean contact point its target is put, towards the goal, each cycle (the authors' 0.1 m increments) [m]
+      target_step: 0.1
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
     solver:

@@ -172,14 +172,77 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     return out
 
 
-def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5) -> dict:
+SCENARIOS = {
+    # name: (robot, goal (x, y, yaw), settings changes): the walk issue's scenarios, one config
+    "icub straight 1 m": ("icub", (1.0, 0.0, 0.0), {}),
+    "icub to the side": ("icub", (0.3, 0.3, 0.0), {}),
+    "icub turning": ("icub", (0.5, 0.2, 0.5), {}),
+    "icub 0.5 m dcc/tanh": ("icub", (0.5, 0.0, 0.0), {}),
+    "icub 0.5 m dcc/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.planar": "relaxed"}),
+    "icub 0.5 m hyperbolic/tanh": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic"}),
+    "icub 0.5 m hyperbolic/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic",
+                                                                "contact.planar": "relaxed"}),
+    "icub 0.5 m classical/tanh": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical"}),
+    "icub 0.5 m classical/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical",
+                                                               "contact.planar": "relaxed"}),
+    "talos 0.5 m": ("talos", (0.5, 0.0, 0.0), {}),
+}
+
+
+def alternating(touchdowns: list[dict]) -> bool:
+    """Whether consecutive touchdowns are of different feet."""
+    feet = [t["foot"] for t in touchdowns]
+    return all(a != b for a, b in zip(feet, feet[1:]))
+
+
+def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=None, out_dir=None) -> list[dict]:
+    """Closed-loop walks (``dcc-planner walk``) of the walk issue's scenarios, with their figures."""
+    from pathlib import Path
+
+    from .receding_horizon import Goal
+    from .walk import run_walk
+
+    out = []
+    names = [n for n in SCENARIOS if not only or any(o in n for o in only)]
+    for i, name in enumerate(names):
+        robot, goal, changes = SCENARIOS[name]
+        settings = load_robot_settings(robot).replace(**changes, **{"walk.max_cycles": max_cycles})
+        folder = Path(out_dir) / name.replace(" ", "_").replace("/", "-") if out_dir else None
+        summary, _ = run_walk(settings, Goal(*goal), out=folder,
+                              progress=(lambda line: progress(i, len(names), f"{name}: {line}")) if progress else
+                              (lambda line: None))
+        tds = summary["touchdowns"]
+        out.append({"name": f"scenario: {name}", "robot": robot, "goal": list(goal),
+                    "complementarity": settings.contact.normal, "planar": settings.contact.planar,
+                    "knots": settings.horizon.knots, "dt": settings.horizon.dt,
+                    "reached": summary["reached"], "final_goal_error_m": summary["final_goal_error_m"],
+                    "final_yaw_error_rad": summary["final_yaw_error_rad"], "touchdowns": len(tds),
+                    "alternating": alternating(tds), "failed_solves": summary["failed_solves"],
+                    "average_speed_m_s": summary["average_speed_m_s"], "sim_time_s": summary["sim_time_s"],
+                    "cold_solve_s": None, "warm_cycle_s": {"median": summary["solve_time_s"]["median"],
+                                                           "p95": summary["solve_time_s"]["p95"]},
+                    "iterations_median": summary["iterations_median"],
+                    "real_time_factor": summary["real_time_factor"],
+                    "max_complementarity_residual": summary["max_complementarity_residual"],
+                    "max_com_consistency_error": summary["max_com_consistency_error"],
+                    "max_friction_violation": summary["max_friction_violation"],
+                    "out": str(folder) if folder else None})
+        if progress:
+            progress(i + 1, len(names), name)
+    return out
+
+
+def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5, only: list | None = None,
+              out_dir=None) -> dict:
     """All requested suites, one JSON document."""
     out = {"machine": machine(), "cases": []}
     for robot in robots:
         if "model" in suites:
             out["cases"] += model_cases(robot, progress=progress)
         if "planner" in suites:
-            out["cases"] += planner_cases(robot, cycles=cycles, progress=progress)
+            out["cases"] += planner_cases(robot, cycles=cycles, progress=progress, only=only)
+    if "scenarios" in suites:
+        out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
     return out
 
 
@@ -187,7 +250,14 @@ def format_table(result: dict) -> str:
     """A plain-text table of the cases."""
     lines = [f"machine: {result['machine']['cores']} cores, {result['machine']['cpu']}"]
     for c in result["cases"]:
-        if "warm_cycle_s" in c:
+        if c["name"].startswith("scenario"):
+            lines.append(f"{c['name']:40s} {'reached' if c['reached'] else 'NOT reached':11s} error "
+                         f"{c['final_goal_error_m']:.3f} m  {c['touchdowns']} touchdowns"
+                         f"{' alternating' if c['alternating'] else ''}  failed {c['failed_solves']}  "
+                         f"{c['average_speed_m_s']:.3f} m/s  solve median {c['warm_cycle_s']['median']:.1f} s  "
+                         f"complementarity {c['max_complementarity_residual']:.1e}  "
+                         f"CoM {c['max_com_consistency_error']:.1e} m")
+        elif "warm_cycle_s" in c:
             lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  cold "
                          f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "
                          f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "

@@ -116,7 +116,8 @@ def cmd_bench(args) -> int:
     from .progress import Progress
 
     bar = Progress("bench")
-    result = run_bench(args.suite, args.robot, progress=bar, cycles=args.cycles)
+    result = run_bench(args.suite, args.robot, progress=bar, cycles=args.cycles, only=args.case,
+                       out_dir=args.out)
     bar.close()
     print(format_table(result))
     if args.json:
@@ -238,10 +239,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation), "
-        "planner (receding-horizon cycles per derivative strategy)."))
+        "planner (receding-horizon cycles per derivative strategy, knots and step), scenarios "
+        "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS)."))
     b.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
-    b.add_argument("--suite", action="append", choices=["model", "planner"],
-                   help="suite to run (repeatable; default: model and planner)")
+    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios"],
+                   help="suite to run (repeatable; default: model and planner); scenarios: the closed-loop "
+                        "walks of the walk issue (long: minutes each)")
+    b.add_argument("--case", action="append", help="only the cases whose name contains this (repeatable)")
+    b.add_argument("--out", help="folder for the scenarios' summary.json, walk.mcap and walk.png")
     b.add_argument("--cycles", type=int, default=5, help="receding-horizon cycles per planner case (default 5)")
     b.add_argument("--robot", action="append", help="robot(s) to bench (default icub)")
     b.set_defaults(func=cmd_bench)

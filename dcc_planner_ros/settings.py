@@ -178,10 +178,12 @@ class TargetSettings:
 
     swing_height: float = param(0.02, "h*: desired swing height of the contact points (eq. 66)", unit="m",
                                 lo=0.0, hi=0.5)
-    com_speed: float = param(0.1, "|x'*|: desired CoM speed towards the target (eq. 58)", unit="m/s",
-                             lo=0.0, hi=2.0)
-    target_step: float = param(0.15, "how far ahead of the current mean contact point its target is "
-                               "put, towards the goal, each cycle", unit="m", lo=0.0, hi=2.0)
+    com_speed: float = param(0.15, "|x'*|: desired CoM speed towards the target (eq. 58); the authors "
+                             "asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one "
+                             "step in 5 s, 0.15 walked there at 0.073 m/s", unit="m/s", lo=0.0, hi=2.0)
+    target_step: float = param(0.1, "how far ahead of the current mean contact point its target is "
+                               "put, towards the goal, each cycle (the authors' 0.1 m increments)", unit="m",
+                               lo=0.0, hi=2.0)
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
 
