@@ -105,6 +105,8 @@ dcc_planner:
       com_speed: 0.15
       # how far ahead of the current mean contact point its target is put, towards the goal, each cycle (the authors' 0.1 m increments) [m]
       target_step: 0.1
+      # how far from the feet's current yaw towards the goal yaw the feet's and the orientation frame's yaw targets (eqs. 61, 62) are put, each cycle [rad]
+      yaw_step: 0.2
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
     solver:

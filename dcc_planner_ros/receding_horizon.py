@@ -86,7 +86,7 @@ class RecedingHorizonPlanner:
         goal progressively: it is put at most ``targets.target_step`` ahead of the current
         centroid. The desired CoM velocity (58) points at the goal and fades within
         ``slow_down_distance``; the feet (61) and the orientation frame (62) turn towards the
-        goal yaw.
+        goal yaw, their target at most ``targets.yaw_step`` ahead of the feet's yaw.
         """
         tgt = self.settings.targets
         c = self.centroid(chi)
@@ -96,7 +96,11 @@ class RecedingHorizonPlanner:
         target = c + direction * min(tgt.target_step, dist)
         speed = tgt.com_speed * min(1.0, dist / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
         travel_yaw = math.atan2(direction[1], direction[0]) if dist > 1e-3 else goal.yaw
-        yaw = goal.yaw
+        # the yaw targets move towards the goal yaw progressively too: asked at once, a 0.5 rad
+        # turn (chest frame (62) and feet (61)) made every warm solve fail (Error_In_Step_Computation)
+        now = self.feet_yaw(chi)
+        turn = wrap_angle(goal.yaw - now)
+        yaw = now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
         return References(centroid_target=target, foot_yaw=yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
@@ -185,6 +189,11 @@ class RecedingHorizonPlanner:
                 self.reset()   # the last converged plan is used up
         attempts = []
         if self.previous is None:
+            # the first plan keeps the current heading; the turn starts with the warm cycles
+            # (measured: a cold start asked to turn 0.2 rad failed in every attempt of the ladder)
+            now = self.feet_yaw(chi)
+            Rz = rotation_from_quat(np.array([math.cos(now / 2), 0, 0, math.sin(now / 2)]))
+            refs.foot_yaw, refs.frame_rotation = now, Rz @ self._frame_standing
             sol = self._cold_start(chi, refs, attempts)
         else:
             shift = self._since

@@ -184,6 +184,9 @@ class TargetSettings:
     target_step: float = param(0.1, "how far ahead of the current mean contact point its target is "
                                "put, towards the goal, each cycle (the authors' 0.1 m increments)", unit="m",
                                lo=0.0, hi=2.0)
+    yaw_step: float = param(0.2, "how far from the feet's current yaw towards the goal yaw the feet's and "
+                            "the orientation frame's yaw targets (eqs. 61, 62) are put, each cycle", unit="rad",
+                            lo=0.0, hi=3.2)
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
 

@@ -27,7 +27,9 @@ def test_target_moves_a_bounded_step_towards_the_goal(problem, icub_settings):
         assert np.linalg.norm(refs.centroid_target - c) == pytest.approx(step)
         assert np.cross(np.append(refs.centroid_target - c, 0), np.append(d, 0))[2] == pytest.approx(0, abs=1e-12)
         assert np.linalg.norm(refs.com_velocity) == pytest.approx(icub_settings.targets.com_speed)
-        assert refs.foot_yaw == goal.yaw
+        # the yaw target a bounded step from the feet's yaw (0 standing) towards the goal yaw
+        assert refs.foot_yaw == pytest.approx(np.clip(goal.yaw, -icub_settings.targets.yaw_step,
+                                                      icub_settings.targets.yaw_step), abs=1e-9)
         R = refs.frame_rotation
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-12)
     # a goal inside the support: the target is the goal itself and the robot is asked to stand
