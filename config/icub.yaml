@@ -158,6 +158,8 @@ dcc_planner:
       max_cycles: 200
       # cycles within tolerance, at rest, that count as reached
       settle_cycles: 3
+      # failed cycles in a row after which the walk gives up
+      max_failed_cycles: 10
     node:
       # frame of odometry poses, goals and every planned position
       world_frame: world

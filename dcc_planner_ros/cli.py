@@ -262,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="goal in the world frame (default 1 0 0)")
     d.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
     d.add_argument("--params", help="params file instead of config/<robot>.yaml")
-    d.add_argument("--time-limit", type=float, default=900.0, help="wall-clock limit [s] (default 900)")
-    d.add_argument("--max-cycles", type=int, default=60, help="planning cycles before stopping (default 60)")
+    d.add_argument("--time-limit", type=float, default=2400.0, help="wall-clock limit [s] (default 2400)")
+    d.add_argument("--max-cycles", type=int, default=100, help="planning cycles before stopping (default 100)")
     d.add_argument("--out", help="run folder (default runs/demo-<date>)")
     d.set_defaults(func=cmd_demo)
 

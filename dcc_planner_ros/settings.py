@@ -240,6 +240,7 @@ class WalkSettings:
     yaw_tolerance: float = param(0.1, "feet yaw within this of the goal yaw", unit="rad", lo=0.0, hi=3.2)
     max_cycles: int = param(200, "cycles before giving up", lo=1, hi=100000)
     settle_cycles: int = param(3, "cycles within tolerance, at rest, that count as reached", lo=1, hi=100)
+    max_failed_cycles: int = param(10, "failed cycles in a row after which the walk gives up", lo=1, hi=100000)
 
 
 @dataclass(frozen=True)

@@ -162,6 +162,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     failed = 0
     t = 0.0
     committed, offset = None, 0
+    failed_in_row = 0
     walk_log = WalkLog(out / "walk.mcap", problem, settings) if out is not None and log else None
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
@@ -194,6 +195,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.distance.append(dist)
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad")
+        if failed_in_row >= w.max_failed_cycles:
+            progress(f"giving up: {failed_in_row} failed cycles in a row")
+            break
         both_down = all(foot_contact(problem, chi, f, 0.05 * problem.robot.mass * 9.81) for f in ("left", "right"))
         if dist <= w.goal_tolerance and yaw_err <= w.yaw_tolerance and both_down:
             settled += 1
