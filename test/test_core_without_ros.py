@@ -4,7 +4,8 @@ import subprocess
 import sys
 
 CORE = ["settings", "robot_model", "symbolic_model", "model_check", "codegen", "progress", "bench",
-        "complementarity", "toy_problem", "toy_study", "ocp", "structured_nlp", "planner_state"]
+        "complementarity", "toy_problem", "toy_study", "ocp", "structured_nlp", "planner_state",
+        "receding_horizon", "plan_output", "planning_core", "walk", "mcap_log", "replay", "node_topics"]
 
 
 def test_core_modules_do_not_import_rclpy():
