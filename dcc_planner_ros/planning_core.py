@@ -88,6 +88,7 @@ class PlanningCore:
         info["success"] = False
         info["consecutive_failures"] = self.failures
         knots = self._knots_since_last(stamp_ns)
+        info["knots_since_last_plan"] = knots if self.last_plan is not None else None
         if self.last_plan is not None and self.failures < self.settings.node.max_consecutive_failures \
                 and knots < P.N:
             X, U, _ = self.last_plan

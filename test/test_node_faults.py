@@ -70,7 +70,7 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     robot = RobotModel(Settings().robot)
     p_B, rho, s = robot.planner_state(robot.standing_configuration())
     names = robot.joint_names
-    rate = {"hz": 1000.0, "paused": False}
+    rate = {"hz": 1000.0, "paused": False, "spin": 0.0}
     published = {"joint_states": 0, "odom": 0}
     last_stamp = {"ns": 0}
     stop = threading.Event()
@@ -88,7 +88,7 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
                 time.sleep(0.01)
                 continue
             stamp = probe.get_clock().now().nanoseconds
-            js, od = state_now(stamp)
+            js, od = state_now(stamp, spin=rate["spin"])
             js_pub.publish(js)
             odom_pub.publish(od)
             published["joint_states"] += 1
@@ -175,17 +175,11 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     while planner.cycles < 1 and time.monotonic() - t0 < 240:
         time.sleep(0.1)
     # a failed solve: a base spinning at 20 rad/s (valid, finite, but beyond eq. 56's bound)
-    rate["paused"] = True
-    time.sleep(0.2)
-    for _ in range(3):
-        js, od = state_now(probe.get_clock().now().nanoseconds, spin=20.0)
-        js_pub.publish(js)
-        odom_pub.publish(od)
-        time.sleep(0.05)
+    rate["spin"] = 20.0            # fresh states of the spinning base until a cycle has planned from one
     while planner.last_cycle.get("success", True) and time.monotonic() - t0 < 300:
         time.sleep(0.1)
     failed_cycle = dict(planner.last_cycle)
-    rate["paused"] = False
+    rate["spin"] = 0.0
     target = planner.cycles + 2
     while planner.cycles < target and time.monotonic() - t0 < 400:
         time.sleep(0.1)
@@ -205,8 +199,13 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
         assert words in texts, f"'{words}' not reported in status: {rejected[:4]}"
     assert "goal_pose is in frame 'map'" in texts
     assert planner.goal == valid_goal, "the bad goal was dropped, the valid one kept"
-    assert failed_cycle.get("mode") == "previous-plan" and failed_cycle.get("success") is False, failed_cycle
-    assert "previous-plan" in texts, "the failed solve is flagged in the status"
+    # the previous plan shifted by the time elapsed while it lasts; here the clock is the wall's and a
+    # cycle takes longer than the 2 s horizon, so the plan may be used up: then the standing reference
+    assert failed_cycle.get("success") is False, failed_cycle
+    elapsed = failed_cycle.get("knots_since_last_plan")
+    expected = "previous-plan" if elapsed is not None and elapsed < planner.settings.horizon.knots else "standing"
+    assert failed_cycle.get("mode") == expected, failed_cycle
+    assert f"{expected}: " in texts, "the failed solve is flagged in the status"
     assert cycles >= 4, f"the node kept planning ({cycles} cycles)"
     # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
     assert during_solve, "the load ran during the cold solve"
