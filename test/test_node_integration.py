@@ -31,7 +31,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 GOAL = (1.0, 0.0, 0.0)
-CYCLES = 9
+CYCLES = 12
 
 
 @pytest.fixture(scope="module")
