@@ -34,7 +34,7 @@ from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from
                                   odometry_to_base, stamp_to_ns)
 
 from .mcap_log import McapLog
-from .node_topics import INPUT_TOPICS, OUTPUT_TOPICS, type_string
+from .node_topics import OUTPUT_TOPICS, declare_topics
 from .planning_core import PlanningCore, sole_placements
 from .receding_horizon import Goal
 from .settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
@@ -80,10 +80,7 @@ class PlannerNode(Node):
         self.log_path = _log_path(ns.log)
         self.log = McapLog(self.log_path) if self.log_path else None
         if self.log is not None:
-            for topic, (msgtype, qos) in INPUT_TOPICS.items():
-                self.log.add_topic(topic, msgtype, qos)
-            for topic, cls in OUTPUT_TOPICS.items():
-                self.log.add_topic(topic, type_string(cls), "reliable")
+            declare_topics(self.log)
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
         self._stop = threading.Event()

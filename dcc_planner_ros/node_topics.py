@@ -22,3 +22,11 @@ OUTPUT_TOPICS = {
 def type_string(cls) -> str:
     """'pkg/msg/Type' of a message class."""
     return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
+def declare_topics(log) -> None:
+    """Every input and output topic of interfaces.md in an McapLog, with its type and offered QoS."""
+    for topic, (msgtype, qos) in INPUT_TOPICS.items():
+        log.add_topic(topic, msgtype, qos)
+    for topic, cls in OUTPUT_TOPICS.items():
+        log.add_topic(topic, type_string(cls), "reliable")

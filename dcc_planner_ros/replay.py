@@ -49,7 +49,7 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
     from msg_conversion.state import InputError, goal_from_pose, joint_state_to_joints, odometry_to_base
 
     from .mcap_log import McapLog
-    from .node_topics import INPUT_TOPICS, OUTPUT_TOPICS, type_string
+    from .node_topics import declare_topics
     from .planning_core import PlanningCore, sole_placements
     from .receding_horizon import Goal
 
@@ -59,10 +59,7 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
     core = PlanningCore(settings)
     period_ns = int(round(settings.walk.advance_knots * settings.horizon.dt * 1e9))
     log = McapLog(out)
-    for topic, (msgtype, qos) in INPUT_TOPICS.items():
-        log.add_topic(topic, msgtype, qos)
-    for topic, cls in OUTPUT_TOPICS.items():
-        log.add_topic(topic, type_string(cls), "reliable")
+    declare_topics(log)
     digest = hashlib.sha256()
     joints = base = goal = None
     next_plan_ns = None

@@ -98,13 +98,10 @@ class WalkLog:
 
     def __init__(self, path: Path, problem: DCCProblem, settings: Settings):
         from .mcap_log import McapLog
-        from .node_topics import INPUT_TOPICS, OUTPUT_TOPICS, type_string
+        from .node_topics import declare_topics
         self.log = McapLog(path)
         self.problem, self.settings = problem, settings
-        for topic, (msgtype, qos) in INPUT_TOPICS.items():
-            self.log.add_topic(topic, msgtype, qos)
-        for topic, cls in OUTPUT_TOPICS.items():
-            self.log.add_topic(topic, type_string(cls), "reliable")
+        declare_topics(self.log)
 
     def goal(self, goal: Goal, stamp_ns: int) -> None:
         from geometry_msgs.msg import PoseStamped
