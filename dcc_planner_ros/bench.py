@@ -226,6 +226,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "max_complementarity_residual": summary["max_complementarity_residual"],
                     "max_com_consistency_error": summary["max_com_consistency_error"],
                     "max_friction_violation": summary["max_friction_violation"],
+                    "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
                     "out": str(folder) if folder else None})
         if progress:
             progress(i + 1, len(names), name)
@@ -256,7 +257,8 @@ def format_table(result: dict) -> str:
                          f"{' alternating' if c['alternating'] else ''}  failed {c['failed_solves']}  "
                          f"{c['average_speed_m_s']:.3f} m/s  solve median {c['warm_cycle_s']['median']:.1f} s  "
                          f"complementarity {c['max_complementarity_residual']:.1e}  "
-                         f"CoM {c['max_com_consistency_error']:.1e} m")
+                         f"CoM {c['max_com_consistency_error']:.1e} m  "
+                         f"loaded slip {c['max_loaded_slip_speed_m_s']:.1e} m/s")
         elif "warm_cycle_s" in c:
             lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  cold "
                          f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "

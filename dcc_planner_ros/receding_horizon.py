@@ -46,6 +46,7 @@ class PlanCheck:
     max_com_consistency_error: float
     max_contact_point_error: float
     max_friction_violation: float
+    max_loaded_slip_speed: float     # planar speed of a contact point carrying more than 10 N [m/s]
 
 
 class RecedingHorizonPlanner:
@@ -237,11 +238,14 @@ class RecedingHorizonPlanner:
             point_err = max(point_err, float(np.abs(X.get_np(chi, "p").T - robot.contact_positions(q)).max()))
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
-        comp = 0.0
+        comp = slip = 0.0
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
             p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
             p_dot = np.asarray(P.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
+            loaded = f[2] > 10.0
+            if loaded.any():
+                slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
             r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2], U.get_np(u, "u_f")[2])
             comp = max(comp, float(r.max()))
-        return PlanCheck(comp, com_err, point_err, max(friction, 0.0))
+        return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip)

@@ -220,6 +220,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "max_com_consistency_error": max(c.max_com_consistency_error for c in rec.checks),
         "max_contact_point_error": max(c.max_contact_point_error for c in rec.checks),
         "max_friction_violation": max(c.max_friction_violation for c in rec.checks),
+        # a loaded foot should not slide: the relaxed planar condition (102) lets it (measured)
+        "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in rec.checks),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
     }
