@@ -254,7 +254,7 @@ class PlannerNode(Node):
             self.input_errors.pop(k, None)
         if recent:
             st.level = max(st.level, DiagnosticStatus.WARN)
-            st.message += "; rejected input: " + "; ".join(k for _, k in list(reversed(recent))[:8])
+            st.message += "; rejected input: " + "; ".join(k for _, k in list(reversed(recent))[:16])
         values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
                   "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected, **info}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

@@ -169,7 +169,10 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
         max_pending = max(max_pending, planner.log.pending())
         time.sleep(0.01)
     rss1 = _rss_mb()
-    newest_gap_ms = (last_stamp["ns"] - planner.joints.stamp_ns) * 1e-6
+    rate["paused"] = True          # the load stops: once DDS has delivered, the kept state is the last one sent
+    time.sleep(1.0)
+    newest_kept = planner.joints.stamp_ns == last_stamp["ns"]
+    rate["paused"] = False
     during_solve = planner.cycles == 0
     rate["hz"] = 100.0
     while planner.cycles < 1 and time.monotonic() - t0 < 240:
@@ -209,7 +212,7 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     assert cycles >= 4, f"the node kept planning ({cycles} cycles)"
     # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
     assert during_solve, "the load ran during the cold solve"
-    assert newest_gap_ms < 100.0, f"the kept state is {newest_gap_ms:.1f} ms behind the newest"
+    assert newest_kept, "the kept state is the newest one sent"
     assert received["joint_states"] > 0.5 * published["joint_states"]
     assert rss1 - rss0 < 50.0, f"memory grew {rss1 - rss0:.1f} MB"
     assert max_pending < 5000, f"log queue reached {max_pending}"
