@@ -11,6 +11,7 @@ each cycle went and which inputs were rejected, and why.
 
 from __future__ import annotations
 
+import re
 import sys
 import threading
 import time
@@ -54,6 +55,9 @@ def _descriptor(spec) -> ParameterDescriptor:
     return d
 
 
+_NUMBER = re.compile(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?")
+
+
 class PlannerNode(Node):
     """The receding-horizon planner over ROS 2: newest state and goal in, references out.
 
@@ -87,7 +91,9 @@ class PlannerNode(Node):
         self.joints: JointSample | None = None
         self.base: BaseSample | None = None
         self.goal: Goal | None = None
-        self.input_errors: dict[str, float] = {}    # "topic: reason" -> when it was last seen (monotonic)
+        # kind of rejection (its text, numbers masked) -> (when last seen (monotonic), its latest text,
+        # whether a status has shown it): a stream of stale states, each a different age, is one kind
+        self.input_errors: dict[str, tuple[float, str, bool]] = {}
         self.received: dict[str, int] = {}          # messages taken per input topic
         self.rejected = 0
         self.state = "building the problem"
@@ -123,8 +129,11 @@ class PlannerNode(Node):
 
     def _reject(self, topic: str, err: Exception) -> None:
         self.rejected += 1
-        self.input_errors[f"{topic}: {err}"] = time.monotonic()
+        self._note_input_error(f"{topic}: {err}")
         self.get_logger().warning(f"{topic} rejected: {err}", throttle_duration_sec=2.0)
+
+    def _note_input_error(self, text: str) -> None:
+        self.input_errors[_NUMBER.sub("#", text)] = (time.monotonic(), text, False)
 
     def _check_time(self, topic: str, stamp_ns: int, previous: int | None) -> None:
         max_age = self.settings.node.max_state_age
@@ -207,7 +216,7 @@ class PlannerNode(Node):
             max_age = self.settings.node.max_state_age
             if max_age > 0 and age > max_age:
                 reason = f"state is {age:.3f} s old (node.max_state_age {max_age} s): not planned from"
-                self.input_errors[reason] = time.monotonic()
+                self._note_input_error(reason)
                 self.get_logger().warning(reason, throttle_duration_sec=2.0)
                 self._last_state_stamp = stamp
                 continue
@@ -249,12 +258,18 @@ class PlannerNode(Node):
         # the rejections of the last few seconds, each once, newest first
         window = max(2.0, 2 * self.settings.node.status_period)
         now = time.monotonic()
-        recent = sorted((t, k) for k, t in list(self.input_errors.items()) if now - t <= window)
-        for k in [k for k, t in list(self.input_errors.items()) if now - t > window]:
-            self.input_errors.pop(k, None)
+        # (one not shown yet is kept however long the executor or this thread was held up)
+        errors = list(self.input_errors.items())
+        recent = sorted((t, k, text) for k, (t, text, shown) in errors if now - t <= window or not shown)
+        for k, (t, _, shown) in errors:
+            if now - t > window and shown:
+                self.input_errors.pop(k, None)
         if recent:
             st.level = max(st.level, DiagnosticStatus.WARN)
-            st.message += "; rejected input: " + "; ".join(k for _, k in list(reversed(recent))[:16])
+            st.message += "; rejected input: " + "; ".join(text for _, _, text in list(reversed(recent))[:16])
+            for t, k, text in recent[-16:]:
+                if self.input_errors.get(k, (None,))[0] == t:
+                    self.input_errors[k] = (t, text, True)
         values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
                   "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected, **info}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

@@ -295,15 +295,16 @@ class DCCProblem:
             l_o, l_perp = R[0:2, 0], R[0:2, 1]
             r_yaw += [-yaw_s * l_o[0] + yaw_c * l_o[1], yaw_c * l_perp[0] + yaw_s * l_perp[1]]  # (61)
         r_yaw = ca.vertcat(*r_yaw)
+        r_ground = ca.vec(p1[2, :])                     # contact points towards the ground (addition)
         r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
         r_capture = self.capture_point(fn)
         residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
                      (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
-                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
+                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.ground_contact, r_ground), (wts.foot_yaw, r_yaw),
                      (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture)]
         self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
-                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture"]
+                           "joints", "swing", "ground", "foot_yaw", "point_velocity", "force_rate", "capture"]
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
         r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
 

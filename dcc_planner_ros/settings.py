@@ -162,6 +162,10 @@ class WeightSettings:
     joint_posture_gain: float = param(1.0, "K_s of eq. (65)", unit="1/s", lo=0.0, hi=1e3)
     swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
                          lo=0.0, hi=1e7)
+    ground_contact: float = param(0.0, "every contact point's height towards the ground: a foot that "
+                                  "has moved lands instead of hovering, which (57) alone does not ask since "
+                                  "it averages airborne points too (an addition to the report)",
+                                  unit="1/m^2", lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
                                     "centre of pressure, so that no plan ends falling (an addition to "

@@ -155,13 +155,17 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
               (short_arrays, "positions"), (stale, "s old"), (backwards, "time went backwards"),
               (missing, "lacks the planned joint")]
     bad_odom = [(bad_quaternion, "not a unit quaternion")]
-    for _ in range(3):            # sensor-data QoS is best effort: each bad message is sent three times
-        for make, _ in bad_js:
-            js_pub.publish(make())
-            time.sleep(0.1)
-        for make, _ in bad_odom:
-            odom_pub.publish(make())
-            time.sleep(0.1)
+    # sensor-data QoS is best effort (depth 5) and the 1 kHz state goes on: a single bad message may be
+    # overwritten before the executor takes it, so each kind is sent until the status names it (10 s at most)
+    def named(words):
+        return any(words in m.status[0].message for m in list(outputs["dcc_planner/status"]))
+
+    for pub, kinds in ((js_pub, bad_js), (odom_pub, bad_odom)):
+        for make, words in kinds:
+            t_kind = time.monotonic()
+            while not named(words) and time.monotonic() - t_kind < 10.0:
+                pub.publish(make())
+                time.sleep(0.1)
     goal_pub.publish(goal(frame="map"))
     time.sleep(0.3)
     t_load = time.monotonic()
@@ -196,10 +200,10 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     rclpy.shutdown(context=ctx)
 
     texts = " | ".join(m.status[0].message for m in outputs["dcc_planner/status"])
-    rejected = sorted({m.status[0].message.split("rejected input: ")[-1] for m in outputs["dcc_planner/status"]
-                       if "rejected" in m.status[0].message})
+    rejected = sorted({kind for m in outputs["dcc_planner/status"] if "rejected input: " in m.status[0].message
+                       for kind in m.status[0].message.split("rejected input: ")[-1].split("; ")})
     for _, words in bad_js + bad_odom:
-        assert words in texts, f"'{words}' not reported in status: {rejected[:4]}"
+        assert words in texts, f"'{words}' not reported in status, which named: {rejected}"
     assert "goal_pose is in frame 'map'" in texts
     assert planner.goal == valid_goal, "the bad goal was dropped, the valid one kept"
     # the previous plan shifted by the time elapsed while it lasts; here the clock is the wall's and a
