@@ -21,7 +21,7 @@ run: $(STAMP)
 	$(VENV)/bin/dcc-planner demo --out $(RUN_OUT)
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q --timeout=900 -p no:cacheprovider test
+	$(VENV)/bin/python -m pytest -q --timeout=900 --durations=12 -p no:cacheprovider test
 
 clean:
 	rm -rf $(VENV) build install log

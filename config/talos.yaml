@@ -90,6 +90,8 @@ dcc_planner:
       joint_posture_gain: 1.0
       # Gamma_swing: planar point motion only at swing height (eq. 66)
       swing: 1000.0
+      # the sum of the contact points' heights, faded in within targets.settle_distance of the goal: there a foot lands instead of hovering, which (57) alone does not ask since it averages airborne points too (an addition to the report) [1/m]
+      ground_contact: 10.0
       # Gamma_yaw: both feet towards the goal yaw (eq. 61)
       foot_yaw: 2000.0
       # at the horizon's last knot, the capture point towards the centre of pressure, so that no plan ends falling (an addition to the report) [1/m^2]
@@ -103,6 +105,8 @@ dcc_planner:
       swing_height: 0.02
       # |x'*|: desired CoM speed towards the target (eq. 58); the authors asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one step in 5 s, 0.15 walked there at 0.073 m/s [m/s]
       com_speed: 0.15
+      # within this distance of the goal the ground-contact weight fades in, linearly, to its full value at the goal [m]
+      settle_distance: 0.3
       # how far ahead of the current mean contact point its target is put, towards the goal, each cycle (the authors' 0.1 m increments) [m]
       target_step: 0.1
       # how far from the feet's current yaw towards the goal yaw the feet's and the orientation frame's yaw targets (eqs. 61, 62) are put, each cycle [rad]

@@ -76,14 +76,15 @@ class References:
     travel_yaw: float                # direction of the W_v axes of eq. (58) [rad]
     frame_rotation: np.ndarray       # I R*_frame (3x3), eq. (62)
     relaxation: float = 1.0          # scale of the complementarity relaxations (1 = as configured)
+    ground: float = 0.0              # scale (0..1) of the ground-contact weight, as the goal nears
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
-                               np.asarray(self.frame_rotation).T.ravel(), [self.relaxation]])
+                               np.asarray(self.frame_rotation).T.ravel(), [self.ground, self.relaxation]])
 
 
-N_REFERENCE = 2 + 2 + 3 + 2 + 9 + 1
+N_REFERENCE = 2 + 2 + 3 + 2 + 9 + 1 + 1
 
 
 @dataclass
@@ -295,17 +296,21 @@ class DCCProblem:
             l_o, l_perp = R[0:2, 0], R[0:2, 1]
             r_yaw += [-yaw_s * l_o[0] + yaw_c * l_o[1], yaw_c * l_perp[0] + yaw_s * l_perp[1]]  # (61)
         r_yaw = ca.vertcat(*r_yaw)
-        r_ground = ca.vec(p1[2, :])                     # contact points towards the ground (addition)
         r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
         r_capture = self.capture_point(fn)
         residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
                      (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
-                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.ground_contact, r_ground), (wts.foot_yaw, r_yaw),
+                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
                      (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture)]
         self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
-                           "joints", "swing", "ground", "foot_yaw", "point_velocity", "force_rate", "capture"]
+                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture"]
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
+        # the contact points' heights, linear (heights are >= 0, (48)): a quadratic's gradient vanishes
+        # near the ground, and measured, a TALOS foot then sank from 2.7 cm to 0.3 cm in 4 s unloaded
+        # (an addition to the report, faded in near the goal by ref[18])
+        terms.append(wts.ground_contact * ref[18] * ca.sum2(p1[2, :]))
+        self.cost_names.append("ground")
         r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
 
         # ---- one interval: dynamics residual (Euler), constraints, cost
@@ -530,4 +535,7 @@ class DCCProblem:
         return Solution(w=w, lam_g=np.asarray(res["lam_g"]).ravel(), lam_x=np.asarray(res["lam_x"]).ravel(),
                         X=X, U=U, success=bool(stats.get("success", False)),
                         status=str(stats.get("return_status", "")), iterations=int(stats.get("iter_count", -1)),
-                        solve_time_s=dt, cost=float(res["f"]), constraint_violation=viol)
+                        solve_time_s=dt, cost=float(res["f"]), constraint_violation=viol,
+                        # the compiled functions' share of the solve; the rest is Ipopt, mostly MUMPS
+                        extra={"function_time_s": float(sum(v for k, v in stats.items()
+                                                            if k.startswith("t_wall_nlp_")))})

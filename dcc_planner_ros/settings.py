@@ -162,10 +162,10 @@ class WeightSettings:
     joint_posture_gain: float = param(1.0, "K_s of eq. (65)", unit="1/s", lo=0.0, hi=1e3)
     swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
                          lo=0.0, hi=1e7)
-    ground_contact: float = param(0.0, "every contact point's height towards the ground: a foot that "
-                                  "has moved lands instead of hovering, which (57) alone does not ask since "
-                                  "it averages airborne points too (an addition to the report)",
-                                  unit="1/m^2", lo=0.0, hi=1e7)
+    ground_contact: float = param(10.0, "the sum of the contact points' heights, faded in "
+                                  "within targets.settle_distance of the goal: there a foot lands instead of "
+                                  "hovering, which (57) alone does not ask since it averages airborne points "
+                                  "too (an addition to the report)", unit="1/m", lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
                                     "centre of pressure, so that no plan ends falling (an addition to "
@@ -185,6 +185,8 @@ class TargetSettings:
     com_speed: float = param(0.15, "|x'*|: desired CoM speed towards the target (eq. 58); the authors "
                              "asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one "
                              "step in 5 s, 0.15 walked there at 0.073 m/s", unit="m/s", lo=0.0, hi=2.0)
+    settle_distance: float = param(0.3, "within this distance of the goal the ground-contact weight "
+                                   "fades in, linearly, to its full value at the goal", unit="m", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the current mean contact point its target is "
                                "put, towards the goal, each cycle (the authors' 0.1 m increments)", unit="m",
                                lo=0.0, hi=2.0)

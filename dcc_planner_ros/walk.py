@@ -57,6 +57,7 @@ class WalkRecord:
     t: list = field(default_factory=list)
     states: list = field(default_factory=list)
     solve_time_s: list = field(default_factory=list)
+    function_time_s: list = field(default_factory=list)   # of the last attempt of each cycle
     iterations: list = field(default_factory=list)
     status: list = field(default_factory=list)
     distance: list = field(default_factory=list)
@@ -172,6 +173,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             failed += 1
         check = planner.check(sol)
         rec.solve_time_s.append(sol.solve_time_s)
+        rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
         rec.iterations.append(sol.iterations)
         rec.status.append(sol.status)
         rec.checks.append(check)
@@ -215,6 +217,12 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
                          "max": float(times.max())},
         "real_time_factor": float(np.median(times)) / (advance * problem.dt),
         "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
+        # what a cycle costs: time per Ipopt iteration, and the compiled functions' share of the solve
+        # (the rest is Ipopt itself, mostly the sparse factorisation)
+        "time_per_iteration_ms": float(np.median([1e3 * t / max(i, 1) for t, i in zip(rec.solve_time_s,
+                                                                                     rec.iterations)])),
+        "function_time_share": float(np.nanmedian([f / t for f, t in zip(rec.function_time_s, rec.solve_time_s)
+                                                   if t > 0] or [np.nan])),
         "touchdowns": touchdowns(problem, rec.t, rec.states),
         "max_complementarity_residual": max(c.max_complementarity_residual for c in rec.checks),
         "max_com_consistency_error": max(c.max_com_consistency_error for c in rec.checks),
