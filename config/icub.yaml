@@ -93,6 +93,8 @@ dcc_planner:
       swing: 1000.0
       # the sum of the contact points' heights, faded in within targets.settle_distance of the goal: there a foot lands instead of hovering, which (57) alone does not ask since it averages airborne points too (an addition to the report) [1/m]
       ground_contact: 10.0
+      # the CoM (x, y) towards the mean contact point, faded in like ground_contact, so that the walk ends standing on both feet (an addition to the report) [1/m^2]
+      support_centre: 100.0
       # Gamma_yaw: both feet towards the goal yaw (eq. 61)
       foot_yaw: 2000.0
       # at the horizon's last knot, the capture point towards the centre of pressure, so that no plan ends falling (an addition to the report) [1/m^2]
@@ -149,6 +151,8 @@ dcc_planner:
       first_guess: unload-left
       # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
       cold_start_relaxations: [3.0, 1.0]
+      # the cold start's last try, after the configured continuation, a longer one and the mirrored guess have failed. Measured from standing, goal 1 m ahead: the three failed in restoration and this converged in 547 iterations (first, it left TALOS standing)
+      cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
       # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     walk:

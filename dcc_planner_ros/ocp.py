@@ -299,12 +299,16 @@ class DCCProblem:
         r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
         r_capture = self.capture_point(fn)
+        # near the goal (ref[18] > 0) the CoM over the mean contact point: the walk ends standing on
+        # both feet (an addition to the report; measured, TALOS ended on one foot, the other down unloaded)
+        r_support = ca.sqrt(ref[18]) * (X.get(fn, "com")[0:2] - centroid[0:2])
         residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
                      (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
                      (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
-                     (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture)]
+                     (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture),
+                     (wts.support_centre, r_support)]
         self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
-                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture"]
+                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture", "support"]
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
         # the contact points' heights, linear (heights are >= 0, (48)): a quadratic's gradient vanishes
         # near the ground, and measured, a TALOS foot then sank from 2.7 cm to 0.3 cm in 4 s unloaded

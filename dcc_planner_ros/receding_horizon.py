@@ -156,12 +156,16 @@ class RecedingHorizonPlanner:
 
     def _cold_start(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
         """The first solve: the continuation from the first guess; if it fails, a longer continuation
-        (x10 first), then the mirrored guess (the other foot unloaded). Measured: with some
-        references (a desired CoM speed of 0.15 m/s) the configured continuation ended in
-        restoration failure, identically every cycle."""
+        (x10 first), then the mirrored guess (the other foot unloaded), then the continuation of
+        ``solver.cold_start_last_relaxations``. Measured: with some references (a desired CoM speed
+        of 0.15 m/s) the configured continuation ended in restoration failure, identically every
+        cycle; and the ladder is sensitive: a yaw target of 1.8e-21 rad instead of 0 turned its
+        success (goal 1 m ahead) into a failure."""
         mode = self.settings.solver.first_guess
         mirrored = {"unload-left": "unload-right", "unload-right": "unload-left"}.get(mode, mode)
-        tries = [(mode, None), (mode, [10.0, *self.settings.solver.cold_start_relaxations]), (mirrored, None)]
+        relax = self.settings.solver.cold_start_relaxations
+        tries = [(mode, None), (mode, [10.0, *relax]), (mirrored, None),
+                 (mode, self.settings.solver.cold_start_last_relaxations)]
         spent_s, spent_it = 0.0, 0
         for guess_mode, relaxations in tries:
             sol = self._continuation(chi, refs, self._first_guess(chi, guess_mode), warm=True,

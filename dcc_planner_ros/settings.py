@@ -166,6 +166,9 @@ class WeightSettings:
                                   "within targets.settle_distance of the goal: there a foot lands instead of "
                                   "hovering, which (57) alone does not ask since it averages airborne points "
                                   "too (an addition to the report)", unit="1/m", lo=0.0, hi=1e7)
+    support_centre: float = param(100.0, "the CoM (x, y) towards the mean contact point, faded in like "
+                                  "ground_contact, so that the walk ends standing on both feet (an addition "
+                                  "to the report)", unit="1/m^2", lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
                                     "centre of pressure, so that no plan ends falling (an addition to "
@@ -231,6 +234,11 @@ class SolverSettings:
     cold_start_relaxations: list = param([3.0, 1.0], "the cold solve is a continuation: solved with "
                                          "the complementarity relaxations scaled by each factor in turn, "
                                          "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
+    cold_start_last_relaxations: list = param([30.0, 10.0, 3.0, 1.0], "the cold start's last try, after "
+                                              "the configured continuation, a longer one and the mirrored "
+                                              "guess have failed. Measured from standing, goal 1 m ahead: the "
+                                              "three failed in restoration and this converged in 547 "
+                                              "iterations (first, it left TALOS standing)", lo=1.0, hi=1e4)
     recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
                           "plan without multipliers: none, or the cold start's continuation from the "
                           "shifted plan", choices=("none", "cold-continuation"))

@@ -77,7 +77,9 @@ def test_structured_jacobian_matches_casadi(problem, standing):
     funcs = {f.name(): f for f in build_nlp_functions(problem, "gauss-newton")}
     rng = np.random.default_rng(0)
     w = sol.w + 1e-3 * rng.normal(size=sol.w.size)
-    ref = np.concatenate([np.zeros(2), [1, 0], np.zeros(3), [1, 0], np.eye(3).ravel(), [1.0]])
+    # the settle terms (ground contact, support centre) half on, so their derivatives are checked too
+    ref = References(centroid_target=np.zeros(2), foot_yaw=0.0, com_velocity=np.zeros(3), travel_yaw=0.0,
+                     frame_rotation=np.eye(3), relaxation=1.0, ground=0.5).vector()
     g_s, J_s = funcs["nlp_jac_g"](w, ref)
     wx = ca.SX.sym("w", problem.n_w)
     step = problem.nx + problem.nu
