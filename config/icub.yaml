@@ -108,7 +108,7 @@ dcc_planner:
       swing_height: 0.02
       # |x'*|: desired CoM speed towards the target (eq. 58); the authors asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one step in 5 s, 0.15 walked there at 0.073 m/s [m/s]
       com_speed: 0.15
-      # within this distance of the goal the ground-contact weight fades in, linearly, to its full value at the goal [m]
+      # within this distance of the goal the settle weights (ground_contact, support_centre) fade in, linearly, to their full values at the goal [m]
       settle_distance: 0.3
       # how far ahead of the current mean contact point its target is put, towards the goal, each cycle (the authors' 0.1 m increments) [m]
       target_step: 0.1

@@ -138,7 +138,7 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     from .codegen import CompileStats
     from .ocp import DCCProblem
     from .receding_horizon import Goal
-    from .walk import run_walk
+    from .walk import iteration_costs, run_walk
 
     base = load_robot_settings(robot_name)
     robot = RobotModel(base.robot)
@@ -164,11 +164,7 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
             "warm_cycle_s": {"median": float(np.median(warm)), "p95": float(np.percentile(warm, 95))},
             "iterations_median": float(np.median(rec.iterations[1:] or rec.iterations)),
             "real_time_factor": float(np.median(warm)) / dt_adv,
-            # what bounds the cycle: time per Ipopt iteration, and the compiled functions' share of it
-            "time_per_iteration_ms": float(np.median([1e3 * t / max(i, 1) for t, i in
-                                                      zip(rec.solve_time_s[1:], rec.iterations[1:])] or [np.nan])),
-            "function_share": float(np.median([f / t for f, t in zip(rec.function_time_s[1:], rec.solve_time_s[1:])
-                                               if t > 0] or [np.nan])),
+            **iteration_costs(rec, first=1),      # what bounds the warm cycles
             "failed_solves": summary["failed_solves"], "cycles": len(rec.solve_time_s),
             "statuses": sorted(set(rec.status)),
         })
@@ -269,7 +265,7 @@ def format_table(result: dict) -> str:
                          f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "
                          f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "
                          f"it {c['iterations_median']:.0f}  RTF {c['real_time_factor']:.1f}  "
-                         f"{c['time_per_iteration_ms']:.0f} ms/it ({100 * c['function_share']:.0f} % in functions)  "
+                         f"{c['time_per_iteration_ms']:.0f} ms/it ({100 * c['function_time_share']:.0f} % in functions)  "
                          f"failed {c['failed_solves']}/{c['cycles']}")
         if "time_per_eval_us" in c:
             ins = f"{c['instructions']:>7d} instr" if c.get("instructions") else " " * 13

@@ -76,15 +76,17 @@ class References:
     travel_yaw: float                # direction of the W_v axes of eq. (58) [rad]
     frame_rotation: np.ndarray       # I R*_frame (3x3), eq. (62)
     relaxation: float = 1.0          # scale of the complementarity relaxations (1 = as configured)
-    ground: float = 0.0              # scale (0..1) of the ground-contact weight, as the goal nears
+    settle: float = 0.0              # scale (0..1) of the settle costs (ground contact, support
+                                     # centre), faded in as the goal nears
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
-                               np.asarray(self.frame_rotation).T.ravel(), [self.ground, self.relaxation]])
+                               np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation]])
 
 
 N_REFERENCE = 2 + 2 + 3 + 2 + 9 + 1 + 1
+REF_SETTLE, REF_RELAXATION = N_REFERENCE - 2, N_REFERENCE - 1   # their places in the vector
 
 
 @dataclass
@@ -245,7 +247,7 @@ class DCCProblem:
         eq_interval = h[3:6] - h_cmm[3:6]                                                  # (46)
         # The relaxations are scaled by ref[-1] (1 = the configured values): a continuation from a
         # looser contact model towards the configured one, used for cold starts (see solve).
-        relax = ref[N_REFERENCE - 1]
+        relax = ref[REF_RELAXATION]
         prm = self.prm
         prm_relaxed = ComplementarityParameters(
             prm.dcc_gain, relax * prm.dcc_epsilon, prm.hyperbolic_scaling / relax, prm.hyperbolic_gain,
@@ -299,9 +301,10 @@ class DCCProblem:
         r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
         r_capture = self.capture_point(fn)
-        # near the goal (ref[18] > 0) the CoM over the mean contact point: the walk ends standing on
+        # near the goal (settle > 0) the CoM over the mean contact point: the walk ends standing on
         # both feet (an addition to the report; measured, TALOS ended on one foot, the other down unloaded)
-        r_support = ca.sqrt(ref[18]) * (X.get(fn, "com")[0:2] - centroid[0:2])
+        settle = ref[REF_SETTLE]
+        r_support = ca.sqrt(settle) * (X.get(fn, "com")[0:2] - centroid[0:2])
         residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
                      (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
                      (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
@@ -312,8 +315,8 @@ class DCCProblem:
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
         # the contact points' heights, linear (heights are >= 0, (48)): a quadratic's gradient vanishes
         # near the ground, and measured, a TALOS foot then sank from 2.7 cm to 0.3 cm in 4 s unloaded
-        # (an addition to the report, faded in near the goal by ref[18])
-        terms.append(wts.ground_contact * ref[18] * ca.sum2(p1[2, :]))
+        # (an addition to the report, faded in near the goal by settle)
+        terms.append(wts.ground_contact * settle * ca.sum2(p1[2, :]))
         self.cost_names.append("ground")
         r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
 

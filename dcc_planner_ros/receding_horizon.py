@@ -103,13 +103,13 @@ class RecedingHorizonPlanner:
         turn = wrap_angle(goal.yaw - now)
         yaw = now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
-        # near the goal the feet are asked to land (the ground-contact cost fades in): a foot hovering
+        # near the goal the feet are asked to land and share the load (the settle costs fade in): a foot hovering
         # over the goal costs (57) no more than one standing there (measured: TALOS 2 cm from its goal
         # held a foot up; the side walk hovered its right foot for 6 s)
         settle = max(0.0, 1.0 - dist / tgt.settle_distance) if tgt.settle_distance > 0 else 1.0
         return References(centroid_target=target, foot_yaw=yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
-                          travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, ground=settle)
+                          travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle)
 
     # ------------------------------------------------------------------ solving
     def _first_guess(self, chi0: np.ndarray, mode: str | None = None) -> Solution:

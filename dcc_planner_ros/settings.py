@@ -188,8 +188,9 @@ class TargetSettings:
     com_speed: float = param(0.15, "|x'*|: desired CoM speed towards the target (eq. 58); the authors "
                              "asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one "
                              "step in 5 s, 0.15 walked there at 0.073 m/s", unit="m/s", lo=0.0, hi=2.0)
-    settle_distance: float = param(0.3, "within this distance of the goal the ground-contact weight "
-                                   "fades in, linearly, to its full value at the goal", unit="m", lo=0.0, hi=10.0)
+    settle_distance: float = param(0.3, "within this distance of the goal the settle weights "
+                                   "(ground_contact, support_centre) fade in, linearly, to their full "
+                                   "values at the goal", unit="m", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the current mean contact point its target is "
                                "put, towards the goal, each cycle (the authors' 0.1 m increments)", unit="m",
                                lo=0.0, hi=2.0)

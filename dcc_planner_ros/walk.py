@@ -50,6 +50,17 @@ class KinematicRobot:
         return chi
 
 
+def iteration_costs(rec, first: int = 0) -> dict:
+    """What a cycle costs, over the cycles from `first`: the median time per Ipopt iteration, and the
+    median share of the solve spent in the compiled functions (the rest is Ipopt itself, mostly the
+    sparse factorisation)."""
+    times, its, funcs = rec.solve_time_s[first:], rec.iterations[first:], rec.function_time_s[first:]
+    return {"time_per_iteration_ms": float(np.median([1e3 * t / max(i, 1) for t, i in zip(times, its)]
+                                                     or [np.nan])),
+            "function_time_share": float(np.nanmedian([f / t for f, t in zip(funcs, times) if t > 0]
+                                                      or [np.nan]))}
+
+
 @dataclass
 class WalkRecord:
     """What the walk did, cycle by cycle."""
@@ -217,12 +228,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
                          "max": float(times.max())},
         "real_time_factor": float(np.median(times)) / (advance * problem.dt),
         "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
-        # what a cycle costs: time per Ipopt iteration, and the compiled functions' share of the solve
-        # (the rest is Ipopt itself, mostly the sparse factorisation)
-        "time_per_iteration_ms": float(np.median([1e3 * t / max(i, 1) for t, i in zip(rec.solve_time_s,
-                                                                                     rec.iterations)])),
-        "function_time_share": float(np.nanmedian([f / t for f, t in zip(rec.function_time_s, rec.solve_time_s)
-                                                   if t > 0] or [np.nan])),
+        **iteration_costs(rec),
         "touchdowns": touchdowns(problem, rec.t, rec.states),
         "max_complementarity_residual": max(c.max_complementarity_residual for c in rec.checks),
         "max_com_consistency_error": max(c.max_com_consistency_error for c in rec.checks),

@@ -79,7 +79,7 @@ def test_structured_jacobian_matches_casadi(problem, standing):
     w = sol.w + 1e-3 * rng.normal(size=sol.w.size)
     # the settle terms (ground contact, support centre) half on, so their derivatives are checked too
     ref = References(centroid_target=np.zeros(2), foot_yaw=0.0, com_velocity=np.zeros(3), travel_yaw=0.0,
-                     frame_rotation=np.eye(3), relaxation=1.0, ground=0.5).vector()
+                     frame_rotation=np.eye(3), relaxation=1.0, settle=0.5).vector()
     g_s, J_s = funcs["nlp_jac_g"](w, ref)
     wx = ca.SX.sym("w", problem.n_w)
     step = problem.nx + problem.nu
