@@ -152,6 +152,8 @@ dcc_planner:
       cold_start_relaxations: [3.0, 1.0]
       # the cold start's last try, after the configured continuation, a longer one and the mirrored guess have failed. Measured from standing, goal 1 m ahead: the three failed in restoration and this converged in 547 iterations (first, it left TALOS standing)
       cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
+      # the normal complementarity variant whose cold plan starts the cold start of another configured variant (its continuation runs from that plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: from the unloaded-foot guess the classical variant stood for 5 s, from the DCC plan it reached the goal (dcc | hyperbolic | classical)
+      cold_start_normal: dcc
       # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     walk:

@@ -176,7 +176,8 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
 SCENARIOS = {
     # name: (robot, goal (x, y, yaw), settings changes): the walk issue's scenarios, one config
     "icub straight 1 m": ("icub", (1.0, 0.0, 0.0), {}),
-    "icub to the side": ("icub", (0.3, 0.3, 0.0), {}),
+    "icub to the left": ("icub", (0.0, 0.3, 0.0), {}),
+    "icub forward-left": ("icub", (0.3, 0.3, 0.0), {}),
     "icub turning": ("icub", (0.5, 0.2, 0.5), {}),
     "icub 0.5 m dcc/tanh": ("icub", (0.5, 0.0, 0.0), {}),
     "icub 0.5 m dcc/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.planar": "relaxed"}),
@@ -228,6 +229,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "max_com_consistency_error": summary["max_com_consistency_error"],
                     "max_friction_violation": summary["max_friction_violation"],
                     "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
+                    "converged_plans": summary["converged_plans"],
                     "out": str(folder) if folder else None})
         if progress:
             progress(i + 1, len(names), name)
@@ -243,6 +245,9 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
             out["cases"] += model_cases(robot, progress=progress)
         if "planner" in suites:
             out["cases"] += planner_cases(robot, cycles=cycles, progress=progress, only=only)
+        if "solvers" in suites:
+            from .solver_bench import solver_cases
+            out["cases"] += solver_cases(load_robot_settings(robot), repeats=min(cycles, 3), progress=progress)
     if "scenarios" in suites:
         out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
     return out
@@ -260,6 +265,15 @@ def format_table(result: dict) -> str:
                          f"complementarity {c['max_complementarity_residual']:.1e}  "
                          f"CoM {c['max_com_consistency_error']:.1e} m  "
                          f"loaded slip {c['max_loaded_slip_speed_m_s']:.1e} m/s")
+        elif c["name"].startswith("solver"):
+            if "error" in c:
+                lines.append(f"{c['robot']:6s} {c['name']:62s} error: {c['error']}")
+            else:
+                lines.append(f"{c['robot']:6s} {c['name']:62s} {c['warm_cycle_s']['median']:7.3f} s  "
+                             f"it {c['iterations_median']:4d}  RTF {c['real_time_factor']:6.2f}  "
+                             f"violation {c['constraint_violation']:.1e}  cost {c['cost']:.1f} "
+                             f"(converged {c['reference_cost']:.1f})  first control off by "
+                             f"{c['first_control_difference']:.2f}  {c['status']}")
         elif "warm_cycle_s" in c:
             lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  cold "
                          f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "

@@ -240,9 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation), "
         "planner (receding-horizon cycles per derivative strategy, knots and step), scenarios "
-        "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS)."))
+        "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS), solvers "
+        "(Ipopt, SQP real-time iteration, fatrop from one warm-start point)."))
     b.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
-    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios"],
+    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "solvers"],
                    help="suite to run (repeatable; default: model and planner); scenarios: the closed-loop "
                         "walks of the walk issue (long: minutes each)")
     b.add_argument("--case", action="append", help="only the cases whose name contains this (repeatable)")

@@ -44,6 +44,16 @@ class Terrain:
 FLAT = Terrain()
 
 
+# Which state an interval's normal condition reads in the discretized problem (multiple shooting,
+# forward Euler dynamics). DCC (14) bounds the rate of h n^T f and reads the interval's start, as
+# the dynamics do. The classical (9) and hyperbolic (21)-(22) conditions read the interval's end
+# (the hyperbolic one is then backward Euler in the force, which suits its stiff gain K_fz dt = 25):
+# read at the start, the last knot's state was left free, and every classical and hyperbolic plan
+# of a walk lifted both feet 1 cm at the last knot with 50 N still on a point (measured). At the
+# end, every knot after the initial (measured) one is constrained, the last included.
+STATE_AT_INTERVAL_END: dict[str, bool] = {"dcc": False, "hyperbolic": True, "classical": True}
+
+
 @dataclass(frozen=True)
 class ComplementarityParameters:
     """The variants' parameters (units in settings.ContactSettings)."""

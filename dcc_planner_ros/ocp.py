@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .complementarity import (FLAT, ComplementarityParameters, normal_complementarity, normal_rates,
+from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, normal_complementarity, normal_rates,
                               planar_complementarity, planar_velocity)
 from .robot_model import RobotModel
 from .settings import Settings
@@ -253,8 +253,14 @@ class DCCProblem:
             prm.dcc_gain, relax * prm.dcc_epsilon, prm.hyperbolic_scaling / relax, prm.hyperbolic_gain,
             relax * prm.classical_epsilon, prm.max_force_rate, prm.planar_scaling, relax * prm.planar_epsilon)
         comp = []
+        # the state the normal condition reads: the interval's start (DCC) or its end (classical,
+        # hyperbolic), so that the last knot is constrained too (complementarity.STATE_AT_INTERVAL_END)
+        if STATE_AT_INTERVAL_END[self.normal_kind]:
+            p_n, f_n_state = X.get(x_next, "p"), X.get(x_next, "f")
+        else:
+            p_n, f_n_state = p, f
         for i in range(self.nc):
-            hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p[:, i], f[:, i], p_dot[:, i], u_f[:, i])
+            hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_n[:, i], f_n_state[:, i], p_dot[:, i], u_f[:, i])
             g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
             comp.append(g - ub)                                                            # (9), (14), (21)
             planar = planar_complementarity(self.planar_kind, prm_relaxed, p_dot[:, i], f[:, i])
@@ -417,19 +423,23 @@ class DCCProblem:
         limited to ``solver.warm_max_cpu_time`` (a cycle), else to ``solver.max_cpu_time``."""
         key = (warm and self.settings.solver.warm_start, budget)
         if key not in self._solvers:
-            s, opts = self.settings.solver, self._opts
-            ipopt = dict(opts["ipopt"])
-            if key[0]:
-                push = s.warm_start_push
-                ipopt.update({"warm_start_init_point": "yes", "warm_start_bound_push": push,
-                              "warm_start_mult_bound_push": push, "warm_start_slack_bound_push": push,
-                              "warm_start_bound_frac": push, "warm_start_slack_bound_frac": push,
-                              "mu_init": s.warm_start_mu})
-            if budget:
-                ipopt["max_cpu_time"] = s.warm_max_cpu_time
             name = "dcc" + ("_warm" if key[0] else "") + ("_cycle" if budget else "")
-            self._solvers[key] = ca.nlpsol(name, "ipopt", self._source, {**opts, "ipopt": ipopt})
+            self._solvers[key] = ca.nlpsol(name, "ipopt", self._source, self.ipopt_options(*key))
         return self._solvers[key]
+
+    def ipopt_options(self, warm: bool, budget: bool) -> dict:
+        """nlpsol's options of the Ipopt solver `nlp_solver` builds."""
+        s, opts = self.settings.solver, self._opts
+        ipopt = dict(opts["ipopt"])
+        if warm:
+            push = s.warm_start_push
+            ipopt.update({"warm_start_init_point": "yes", "warm_start_bound_push": push,
+                          "warm_start_mult_bound_push": push, "warm_start_slack_bound_push": push,
+                          "warm_start_bound_frac": push, "warm_start_slack_bound_frac": push,
+                          "mu_init": s.warm_start_mu})
+        if budget:
+            ipopt["max_cpu_time"] = s.warm_max_cpu_time
+        return {**opts, "ipopt": ipopt}
 
     def _extra_options(self) -> dict:
         """solver.extra_ipopt_options, 'name=value' separated by ';', numbers parsed."""
@@ -509,6 +519,23 @@ class DCCProblem:
         return self.pack(Xs, Us), lam_x, lam_g
 
     # ------------------------------------------------------------------ solving
+    def solve_arguments(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
+                        shift_knots: int = 0) -> dict:
+        """The NLP solver's arguments: bounds with the initial state chi0 fixed (76), references, and
+        the start: `guess` shifted by `shift_knots` with its multipliers, or chi0 at every knot."""
+        lbx, ubx = self.bounds(chi0)
+        args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
+        if guess is not None:
+            w0, lam_x, lam_g = self.shift(guess, shift_knots) if shift_knots else (guess.w, guess.lam_x, guess.lam_g)
+            w0 = w0.copy()
+            w0[:self.nx] = chi0
+            args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
+        else:
+            X0 = np.repeat(chi0[None, :], self.N + 1, axis=0)
+            U0 = np.zeros((self.N, self.nu))
+            args["x0"] = self.pack(X0, U0)
+        return args
+
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
               shift_knots: int = 0, warm: bool = True, budget: bool = False) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
@@ -517,20 +544,8 @@ class DCCProblem:
         with small pushes and barrier; without, it starts from the guess's primal only, as cold.
         Warm solves, and cold ones with ``budget``, stop at ``solver.warm_max_cpu_time``.
         """
-        lbx, ubx = self.bounds(chi0)
-        args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
-        use_warm = False
-        if guess is not None:
-            w0, lam_x, lam_g = self.shift(guess, shift_knots) if shift_knots else (guess.w, guess.lam_x, guess.lam_g)
-            w0 = w0.copy()
-            w0[:self.nx] = chi0
-            args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
-            use_warm = warm
-        else:
-            X0 = np.repeat(chi0[None, :], self.N + 1, axis=0)
-            U0 = np.zeros((self.N, self.nu))
-            args["x0"] = self.pack(X0, U0)
-        solver = self.nlp_solver(use_warm, budget)
+        args = self.solve_arguments(chi0, refs, guess, shift_knots)
+        solver = self.nlp_solver(warm and guess is not None, budget)
         t0 = time.perf_counter()
         res = solver(**args)
         dt = time.perf_counter() - t0

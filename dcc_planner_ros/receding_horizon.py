@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .complementarity import ComplementarityParameters, normal_residual
+from .complementarity import STATE_AT_INTERVAL_END, ComplementarityParameters, normal_residual
 from .ocp import DCCProblem, References, Solution
 from .robot_model import rotation_from_quat
 
@@ -62,6 +62,7 @@ class RecedingHorizonPlanner:
         self.previous: Solution | None = None
         self._since = 0       # knots elapsed since the start of the last converged plan
         self.prm = ComplementarityParameters.from_settings(self.settings.contact)
+        self._seed: RecedingHorizonPlanner | None = None   # the cold start's seed variant (_seed_plan)
 
     # ------------------------------------------------------------------ references
     def feet_yaw(self, chi: np.ndarray) -> float:
@@ -160,21 +161,46 @@ class RecedingHorizonPlanner:
         ``solver.cold_start_last_relaxations``. Measured: with some references (a desired CoM speed
         of 0.15 m/s) the configured continuation ended in restoration failure, identically every
         cycle; and the ladder is sensitive: a yaw target of 1.8e-21 rad instead of 0 turned its
-        success (goal 1 m ahead) into a failure."""
+        success (goal 1 m ahead) into a failure. For a variant other than
+        ``solver.cold_start_normal`` the first try continues from that variant's cold plan."""
         mode = self.settings.solver.first_guess
         mirrored = {"unload-left": "unload-right", "unload-right": "unload-left"}.get(mode, mode)
         relax = self.settings.solver.cold_start_relaxations
         tries = [(mode, None), (mode, [10.0, *relax]), (mirrored, None),
                  (mode, self.settings.solver.cold_start_last_relaxations)]
+        if self.settings.solver.cold_start_normal != self.settings.contact.normal:
+            tries.insert(0, ("seed", None))
         spent_s, spent_it = 0.0, 0
         for guess_mode, relaxations in tries:
-            sol = self._continuation(chi, refs, self._first_guess(chi, guess_mode), warm=True,
-                                     relaxations=relaxations)
+            if guess_mode == "seed":
+                guess = self._seed_plan(chi, refs, attempts)
+                spent_s, spent_it = spent_s + guess.solve_time_s, spent_it + guess.iterations
+                if not guess.success:
+                    continue
+            else:
+                guess = self._first_guess(chi, guess_mode)
+            sol = self._continuation(chi, refs, guess, warm=True, relaxations=relaxations)
             attempts.append(sol.status)
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
             if sol.success or sol.status == "User_Requested_Stop":
                 break
         sol.solve_time_s, sol.iterations = spent_s, spent_it
+        return sol
+
+    def _seed_plan(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
+        """The cold plan of the ``solver.cold_start_normal`` variant (DCC by default), from which the
+        configured variant's cold start continues: a DCC plan satisfies the classical condition to
+        within eps_DCC / K_bs and steps, where the classical and hyperbolic variants' own cold plans
+        stood (an interior point keeps a complementarity product's mode; DCC bounds its rate)."""
+        if self._seed is None:
+            kind = self.settings.solver.cold_start_normal
+            settings = self.settings.replace(**{"contact.normal": kind})
+            self._seed = RecedingHorizonPlanner(DCCProblem(self.robot, settings, self.problem.sym))
+        self._seed.problem.abort = self.problem.abort
+        seed_attempts = []
+        sol = self._seed._cold_start(chi, refs, seed_attempts)
+        attempts += [f"{self._seed.settings.contact.normal}: {a}" for a in seed_attempts]
+        refs.relaxation = 1.0
         return sol
 
     def reset(self) -> None:
@@ -247,6 +273,7 @@ class RecedingHorizonPlanner:
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
         comp = slip = 0.0
+        at_end = STATE_AT_INTERVAL_END[self.settings.contact.normal]
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
             p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
@@ -254,6 +281,8 @@ class RecedingHorizonPlanner:
             loaded = f[2] > 10.0
             if loaded.any():
                 slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
+            if at_end:           # the state the variant's condition reads (complementarity.py)
+                p, f = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
             r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2], U.get_np(u, "u_f")[2])
             comp = max(comp, float(r.max()))
         return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip)

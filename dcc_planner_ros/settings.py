@@ -240,6 +240,11 @@ class SolverSettings:
                                               "guess have failed. Measured from standing, goal 1 m ahead: the "
                                               "three failed in restoration and this converged in 547 "
                                               "iterations (first, it left TALOS standing)", lo=1.0, hi=1e4)
+    cold_start_normal: str = param("dcc", "the normal complementarity variant whose cold plan starts the cold "
+                                   "start of another configured variant (its continuation runs from that "
+                                   "plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: "
+                                   "from the unloaded-foot guess the classical variant stood for 5 s, from "
+                                   "the DCC plan it reached the goal", choices=("dcc", "hyperbolic", "classical"))
     recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
                           "plan without multipliers: none, or the cold start's continuation from the "
                           "shifted plan", choices=("none", "cold-continuation"))

@@ -74,6 +74,17 @@ class WalkRecord:
     distance: list = field(default_factory=list)
     checks: list = field(default_factory=list)
     plans: list = field(default_factory=list)
+    success: list = field(default_factory=list)            # whether each cycle's solve converged
+
+
+def plan_check_maxima(checks: list) -> dict:
+    """The largest residuals and errors of a set of plan checks (receding_horizon.PlanCheck)."""
+    if not checks:
+        return {}
+    return {"max_complementarity_residual": max(c.max_complementarity_residual for c in checks),
+            "max_com_consistency_error": max(c.max_com_consistency_error for c in checks),
+            "max_friction_violation": max(c.max_friction_violation for c in checks),
+            "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in checks)}
 
 
 def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
@@ -188,6 +199,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.iterations.append(sol.iterations)
         rec.status.append(sol.status)
         rec.checks.append(check)
+        rec.success.append(sol.success)
         rec.plans.append(sol.X)
         if sol.success:
             committed, offset = sol, 0
@@ -236,6 +248,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "max_friction_violation": max(c.max_friction_violation for c in rec.checks),
         # a loaded foot should not slide: the relaxed planar condition (102) lets it (measured)
         "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in rec.checks),
+        # the same checks over the converged plans alone, the ones the robot followed (a failed
+        # solve's plan is not: the previous plan is, shifted)
+        "converged_plans": plan_check_maxima([c for c, ok in zip(rec.checks, rec.success) if ok]),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
     }

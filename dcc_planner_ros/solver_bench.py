@@ -1,0 +1,202 @@
+"""The solvers CasADi ships, side by side on one receding-horizon cycle (issue 6).
+
+One warm-start point is made with the project's own loop: the cold start from standing towards a
+goal 1 m ahead, the kinematic robot following the plan's first intervals, the previous plan shifted
+(primal and dual) as the next cycle starts from it. From that same point, through the same compiled
+functions:
+
+- Ipopt, the project's warm-started solver (the reference: converged);
+- Ipopt stopped after a few iterations;
+- ``sqpmethod`` with the ``piqp`` QP solver and the exact Hessian (regularised), as a real-time
+  iteration: 1, 2 and 5 full steps, no line search;
+- ``fatrop``, with the stage structure given (x_k, u_k stage-wise, the constraints reordered
+  by stage), on an SX graph of the horizon that CasADi differentiates itself.
+
+Each is reported with its wall time, iterations, the constraint violation it leaves, its cost, and
+how far its first control (what the robot executes) is from the converged one.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from .ocp import DCCProblem
+from .planner_state import standing_state
+from .receding_horizon import Goal, RecedingHorizonPlanner
+from .robot_model import RobotModel
+from .settings import Settings
+
+
+def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
+    """(problem, the warm cycle's solver arguments, its converged Ipopt result) of the second cycle."""
+    from .walk import KinematicRobot
+
+    problem = DCCProblem(RobotModel(settings.robot), settings)
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    robot = KinematicRobot(problem, chi)
+    goal = Goal(1.0, 0.0, 0.0)
+    t0 = time.perf_counter()
+    cold = planner.plan(chi, goal)
+    cold_s = time.perf_counter() - t0
+    if not cold.success:
+        raise RuntimeError(f"the cold start failed ({cold.status}): no warm-start point")
+    advance = settings.walk.advance_knots
+    chi = robot.follow(cold, advance)
+    refs = planner.references(chi, goal)
+    args = problem.solve_arguments(chi, refs, cold, shift_knots=advance)
+    return problem, args, {"cold_solve_s": cold_s, "cold_iterations": cold.iterations}
+
+
+def _violation(problem: DCCProblem, args: dict, w: np.ndarray, g: np.ndarray) -> float:
+    """The largest violation of a bound of g or of x."""
+    return float(max(np.max(args["lbg"] - g, initial=0), np.max(g - args["ubg"], initial=0),
+                     np.max(args["lbx"] - w, initial=0), np.max(w - args["ubx"], initial=0)))
+
+
+def _library_functions(problem: DCCProblem, n_p: int):
+    """f and g, their first derivatives and the Lagrangian's Hessian, from the compiled library."""
+    lib = problem._source
+    n_g = len(problem.lbg)
+    x, p = ca.MX.sym("x", problem.n_w), ca.MX.sym("p", n_p)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
+    f, g = ca.external("nlp", lib)(x, p)
+    _, grad_f = ca.external("nlp_grad_f", lib)(x, p)
+    _, jac_g = ca.external("nlp_jac_g", lib)(x, p)
+    hess = ca.triu2symm(ca.external("nlp_hess_l", lib)(x, p, lam_f, lam_g))
+    jac_fg = ca.Function("jac_fg", [x, p], [f, grad_f, g, jac_g], ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                           ["hess_gamma_x_x"])
+    fg = ca.Function("fg", [x, p], [f, g])
+    return jac_fg, hess_lag, fg
+
+
+def _fatrop_problem(problem: DCCProblem, args: dict):
+    """The NLP in fatrop's stage form: per stage k the dynamics defect of interval k (x_{k+1}),
+    the initial-state rows (k = 0), the knot rows of x_k (k >= 1) and the interval rows of (x_k, u_k);
+    the initial state is a parameter. Returns (solver inputs, options, the original row of each)."""
+    P = problem
+    N, nx, nu, step = P.N, P.nx, P.nu, P.nx + P.nu
+    gs, n_block = P.g_slices, P.n_g_block
+    rows_of = {name: np.arange(gs[name].start, gs[name].stop) for name in gs}
+    knot_rows = np.r_[rows_of["kinematics"], rows_of["ineq"]]
+    interval_rows = np.r_[rows_of["momentum"], rows_of["complementarity"]]
+    n_ref = len(args["p"])
+    w, par = ca.SX.sym("w", P.n_w), ca.SX.sym("p", n_ref + nx)
+    refs, chi0 = par[:n_ref], par[n_ref:]
+    blocks, costs = [], []
+    for k in range(N):
+        o = k * step
+        g_k, c_k = P.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], refs, P.frame_weights[k])
+        blocks.append(g_k)
+        costs.append(c_k)
+    rows, origin = [], []
+    for k in range(N + 1):
+        if k < N:
+            rows.append(blocks[k][rows_of["defect"].tolist()])
+            origin += list(k * n_block + rows_of["defect"])
+        if k == 0:
+            rows.append(w[:nx] - chi0)
+            origin += [-1] * nx
+        else:
+            rows.append(blocks[k - 1][knot_rows.tolist()])
+            origin += list((k - 1) * n_block + knot_rows)
+        if k < N:
+            rows.append(blocks[k][interval_rows.tolist()])
+            origin += list(k * n_block + interval_rows)
+    origin = np.array(origin)
+    pick = np.maximum(origin, 0)
+    lbx, ubx = args["lbx"].copy(), args["ubx"].copy()
+    lbx[:nx], ubx[:nx] = P.x_lb, P.x_ub          # the initial state is fixed by its rows instead
+    inputs = {"x0": args["x0"], "lam_x0": args["lam_x0"],
+              "lam_g0": np.where(origin >= 0, args["lam_g0"][pick], 0.0),
+              "lbx": lbx, "ubx": ubx, "lbg": np.where(origin >= 0, args["lbg"][pick], 0.0),
+              "ubg": np.where(origin >= 0, args["ubg"][pick], 0.0), "p": np.r_[args["p"], args["x0"][:nx]]}
+    ng = [nx + len(interval_rows)] + [len(knot_rows) + len(interval_rows)] * (N - 1) + [len(knot_rows)]
+    nlp = {"x": w, "p": par, "f": sum(costs), "g": ca.vertcat(*rows)}
+    options = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0], "ng": ng}
+    return nlp, inputs, options
+
+
+def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[dict]:
+    """Each solver from the same warm-start point, `repeats` times; the converged Ipopt solve first
+    (the reference of the cost and of the first control)."""
+    t0 = time.perf_counter()
+    problem, args, cold = warm_start_point(settings)
+    point_s = time.perf_counter() - t0
+    jac_fg, hess_lag, fg = _library_functions(problem, len(args["p"]))
+    nx, nu = problem.nx, problem.nu
+    advance_s = settings.walk.advance_knots * problem.dt
+    first_control = slice(nx, nx + nu)
+    base = {"robot": settings.robot.name, "knots": problem.N, "dt": problem.dt, "variables": problem.n_w,
+            "constraints": len(problem.lbg), **cold}
+    out: list[dict] = []
+    reference: dict = {}
+
+    def run(name: str, make, inputs: dict | None = None, evaluate=None):
+        if progress:
+            progress(len(out), 10, name)
+        case = {"name": f"solver: {name}", **base}
+        walls = []
+        try:
+            solver = make()
+            for _ in range(repeats):                      # the same solve from the same point
+                t1 = time.perf_counter()
+                res = solver(**(inputs or args))
+                walls.append(time.perf_counter() - t1)
+        except Exception as ex:                           # a solver that cannot run says why
+            case.update(error=str(ex).strip().splitlines()[-1][:300])
+            out.append(case)
+            return
+        stats = solver.stats()
+        w = np.asarray(res["x"]).ravel()
+        f, g = fg(w, args["p"])
+        it = int(stats.get("iter_count", -1))
+        median = float(np.median(walls))
+        case.update(status=str(stats.get("return_status", stats.get("success", ""))), iterations_median=it, samples=repeats,
+                    warm_cycle_s={"median": median, "p95": float(np.percentile(walls, 95))},
+                    real_time_factor=median / advance_s, time_per_iteration_ms=1e3 * median / max(it, 1),
+                    cost=float(f), constraint_violation=_violation(problem, args, w, np.asarray(g).ravel()))
+        if not reference:
+            reference.update(w=w, cost=float(f))
+        case["first_control_difference"] = float(np.max(np.abs(w[first_control] - reference["w"][first_control])))
+        case["reference_cost"] = reference["cost"]
+        out.append(case)
+
+    run("Ipopt, warm-started, converged (the planner's)", lambda: problem.nlp_solver(True, True))
+    # what a solver has to improve on: the shifted previous plan itself, followed without a solve
+    w0 = np.asarray(args["x0"], dtype=float)
+    f0, g0 = fg(w0, args["p"])
+    out.append({"name": "solver: none, the shifted previous plan", **base, "status": "not solved",
+                "iterations_median": 0, "samples": 1, "warm_cycle_s": {"median": 0.0, "p95": 0.0},
+                "real_time_factor": 0.0, "time_per_iteration_ms": 0.0, "cost": float(f0),
+                "constraint_violation": _violation(problem, args, w0, np.asarray(g0).ravel()),
+                "first_control_difference": float(np.max(np.abs(w0[first_control] - reference["w"][first_control]))),
+                "reference_cost": reference["cost"]})
+    for n in (1, 5, 20):
+        def truncated(n=n):
+            opts = problem.ipopt_options(True, True)
+            opts["ipopt"] = {**opts["ipopt"], "max_iter": n}
+            return ca.nlpsol(f"ipopt_{n}", "ipopt", problem._source, opts)
+        run(f"Ipopt stopped after {n} iterations", truncated)
+    for n in (1, 2, 5):
+        def rti(n=n):
+            return ca.nlpsol(f"sqp_{n}", "sqpmethod", problem._source, {
+                "jac_fg": jac_fg, "hess_lag": hess_lag, "qpsol": "piqp", "convexify_strategy": "regularize",
+                "max_iter": n, "max_iter_ls": 0, "print_header": False, "print_iteration": False,
+                "print_status": False, "print_time": False, "calc_lam_p": False, "error_on_fail": False,
+                "qpsol_options": {"error_on_fail": False, "piqp": {"verbose": False}}})
+        run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", rti)
+    # the initial state is fixed by rows in fatrop's form, so the shifted start's first knot is chi0
+    nlp, inputs, structure = _fatrop_problem(problem, args)
+    run("fatrop, stage structure given, 100 iterations at most",
+        lambda: ca.nlpsol("fatrop", "fatrop", nlp, {**structure, "print_time": False, "error_on_fail": False,
+                                                    "calc_lam_p": False,
+                                                    "fatrop": {"print_level": 0, "max_iter": 100, "tol": 1e-3}}),
+        inputs)
+    for c in out:
+        c["point_s"] = point_s
+    return out
