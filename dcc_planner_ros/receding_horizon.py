@@ -175,6 +175,9 @@ class RecedingHorizonPlanner:
             if guess_mode == "seed":
                 guess = self._seed_plan(chi, refs, attempts)
                 spent_s, spent_it = spent_s + guess.solve_time_s, spent_it + guess.iterations
+                if guess.status == "User_Requested_Stop":   # stopped (node shutdown): no more tries
+                    sol = guess
+                    break
                 if not guess.success:
                     continue
             else:
@@ -189,9 +192,10 @@ class RecedingHorizonPlanner:
 
     def _seed_plan(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
         """The cold plan of the ``solver.cold_start_normal`` variant (DCC by default), from which the
-        configured variant's cold start continues: a DCC plan satisfies the classical condition to
-        within eps_DCC / K_bs and steps, where the classical and hyperbolic variants' own cold plans
-        stood (an interior point keeps a complementarity product's mode; DCC bounds its rate)."""
+        configured variant's cold start continues (its multipliers too, as measured): a DCC plan keeps
+        h n^T f near zero and steps, where the classical and hyperbolic variants' own cold plans stood
+        (an interior point keeps a complementarity product's mode; DCC bounds its rate). The seed's
+        problem is built at the first cold start (compiled once, cached on disk)."""
         if self._seed is None:
             kind = self.settings.solver.cold_start_normal
             settings = self.settings.replace(**{"contact.normal": kind})

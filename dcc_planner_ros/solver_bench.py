@@ -124,6 +124,12 @@ def _fatrop_problem(problem: DCCProblem, args: dict):
 def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[dict]:
     """Each solver from the same warm-start point, `repeats` times; the converged Ipopt solve first
     (the reference of the cost and of the first control)."""
+    if settings.solver.derivatives != "structured":
+        raise ValueError("the solvers bench calls the compiled library: solver.derivatives must be structured")
+    if settings.contact.normal != "dcc":
+        # fatrop's stage form needs each interval's rows to depend on (x_k, u_k) only; the classical and
+        # hyperbolic conditions read x_{k+1} (complementarity.STATE_AT_INTERVAL_END)
+        raise ValueError("the solvers bench runs the DCC variant (contact.normal dcc)")
     t0 = time.perf_counter()
     problem, args, cold = warm_start_point(settings)
     point_s = time.perf_counter() - t0
@@ -138,7 +144,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
 
     def run(name: str, make, inputs: dict | None = None, evaluate=None):
         if progress:
-            progress(len(out), 10, name)
+            progress(len(out), 9, name)
         case = {"name": f"solver: {name}", **base}
         walls = []
         try:
@@ -167,6 +173,8 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
         out.append(case)
 
     run("Ipopt, warm-started, converged (the planner's)", lambda: problem.nlp_solver(True, True))
+    if not reference:
+        raise RuntimeError(f"the reference Ipopt solve did not run: {out[-1].get('error')}")
     # what a solver has to improve on: the shifted previous plan itself, followed without a solve
     w0 = np.asarray(args["x0"], dtype=float)
     f0, g0 = fg(w0, args["p"])

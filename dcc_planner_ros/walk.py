@@ -83,6 +83,7 @@ def plan_check_maxima(checks: list) -> dict:
         return {}
     return {"max_complementarity_residual": max(c.max_complementarity_residual for c in checks),
             "max_com_consistency_error": max(c.max_com_consistency_error for c in checks),
+            "max_contact_point_error": max(c.max_contact_point_error for c in checks),
             "max_friction_violation": max(c.max_friction_violation for c in checks),
             "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in checks)}
 
@@ -193,6 +194,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             walk_log.cycle(chi, sol if sol.success or committed is None else committed, t0_ns + int(round(t * 1e9)))
         if not sol.success:
             failed += 1
+        failed_in_row = 0 if sol.success else failed_in_row + 1
         check = planner.check(sol)
         rec.solve_time_s.append(sol.solve_time_s)
         rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))

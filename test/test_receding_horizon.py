@@ -121,3 +121,17 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     assert np.allclose(js[1].position, problem.X.get_np(rec.states[1], "s"))
     with open(log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == sum(counts.values())
+
+
+def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
+    """Every solve stopped after one iteration fails: the walk stops after walk.max_failed_cycles."""
+    settings = icub_settings.replace(**{"walk.max_cycles": 6, "walk.max_failed_cycles": 2,
+                                        "solver.max_iterations": 1})
+    lines = []
+    summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lines.append,
+                            problem=DCCProblem(problem.robot, settings, problem.sym), log=False)
+    assert summary["cycles"] == 2 and summary["failed_solves"] == 2 and not summary["reached"]
+    assert lines[-1] == "giving up: 2 failed cycles in a row"
+    assert summary["converged_plans"] == {}
+    # no converged plan to follow: the robot held its standing state, the weight on its feet
+    assert np.allclose(rec.states[-1], rec.states[0])
