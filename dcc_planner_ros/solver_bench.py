@@ -77,7 +77,7 @@ def _library_functions(problem: DCCProblem, n_p: int):
 def _fatrop_problem(problem: DCCProblem, args: dict):
     """The NLP in fatrop's stage form: per stage k the dynamics defect of interval k (x_{k+1}),
     the initial-state rows (k = 0), the knot rows of x_k (k >= 1) and the interval rows of (x_k, u_k);
-    the initial state is a parameter. Returns (solver inputs, options, the original row of each)."""
+    the initial state is a parameter. Returns (the NLP, the solver's inputs, fatrop's structure options)."""
     P = problem
     N, nx, nu, step = P.N, P.nx, P.nu, P.nx + P.nu
     gs, n_block = P.g_slices, P.n_g_block
@@ -142,7 +142,16 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     out: list[dict] = []
     reference: dict = {}
 
-    def run(name: str, make, inputs: dict | None = None, evaluate=None):
+    def measures(w: np.ndarray) -> dict:
+        """A solution's cost and constraint violation, and its first control against the reference's."""
+        f, g = fg(w, args["p"])
+        if not reference:
+            reference.update(w=w, cost=float(f))
+        return {"cost": float(f), "constraint_violation": _violation(problem, args, w, np.asarray(g).ravel()),
+                "first_control_difference": float(np.max(np.abs(w[first_control] - reference["w"][first_control]))),
+                "reference_cost": reference["cost"]}
+
+    def run(name: str, make, inputs: dict | None = None):
         if progress:
             progress(len(out), 9, name)
         case = {"name": f"solver: {name}", **base}
@@ -158,32 +167,22 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
             out.append(case)
             return
         stats = solver.stats()
-        w = np.asarray(res["x"]).ravel()
-        f, g = fg(w, args["p"])
         it = int(stats.get("iter_count", -1))
         median = float(np.median(walls))
         case.update(status=str(stats.get("return_status", stats.get("success", ""))), iterations_median=it, samples=repeats,
                     warm_cycle_s={"median": median, "p95": float(np.percentile(walls, 95))},
                     real_time_factor=median / advance_s, time_per_iteration_ms=1e3 * median / max(it, 1),
-                    cost=float(f), constraint_violation=_violation(problem, args, w, np.asarray(g).ravel()))
-        if not reference:
-            reference.update(w=w, cost=float(f))
-        case["first_control_difference"] = float(np.max(np.abs(w[first_control] - reference["w"][first_control])))
-        case["reference_cost"] = reference["cost"]
+                    **measures(np.asarray(res["x"]).ravel()))
         out.append(case)
 
     run("Ipopt, warm-started, converged (the planner's)", lambda: problem.nlp_solver(True, True))
     if not reference:
         raise RuntimeError(f"the reference Ipopt solve did not run: {out[-1].get('error')}")
     # what a solver has to improve on: the shifted previous plan itself, followed without a solve
-    w0 = np.asarray(args["x0"], dtype=float)
-    f0, g0 = fg(w0, args["p"])
     out.append({"name": "solver: none, the shifted previous plan", **base, "status": "not solved",
                 "iterations_median": 0, "samples": 1, "warm_cycle_s": {"median": 0.0, "p95": 0.0},
-                "real_time_factor": 0.0, "time_per_iteration_ms": 0.0, "cost": float(f0),
-                "constraint_violation": _violation(problem, args, w0, np.asarray(g0).ravel()),
-                "first_control_difference": float(np.max(np.abs(w0[first_control] - reference["w"][first_control]))),
-                "reference_cost": reference["cost"]})
+                "real_time_factor": 0.0, "time_per_iteration_ms": 0.0,
+                **measures(np.asarray(args["x0"], dtype=float))})
     for n in (1, 5, 20):
         def truncated(n=n):
             opts = problem.ipopt_options(True, True)

@@ -244,14 +244,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
         **iteration_costs(rec),
         "touchdowns": touchdowns(problem, rec.t, rec.states),
-        "max_complementarity_residual": max(c.max_complementarity_residual for c in rec.checks),
-        "max_com_consistency_error": max(c.max_com_consistency_error for c in rec.checks),
-        "max_contact_point_error": max(c.max_contact_point_error for c in rec.checks),
-        "max_friction_violation": max(c.max_friction_violation for c in rec.checks),
-        # a loaded foot should not slide: the relaxed planar condition (102) lets it (measured)
-        "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in rec.checks),
-        # the same checks over the converged plans alone, the ones the robot followed (a failed
-        # solve's plan is not: the previous plan is, shifted)
+        # the checks of every solve (a loaded foot should not slide: the relaxed planar condition
+        # (102) lets it, measured), then over the converged plans alone, the ones the robot followed
+        # (a failed solve's plan is not: the previous plan is, shifted)
+        **plan_check_maxima(rec.checks),
         "converged_plans": plan_check_maxima([c for c, ok in zip(rec.checks, rec.success) if ok]),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
