@@ -1,4 +1,5 @@
-# iCub (example-robot-data's icub.urdf), the authors' published defaults (formulation.md).
+# iCub (example-robot-data's icub.urdf), the authors' published defaults (formulation.md), except where a
+# comment says otherwise: the centroid weight (57), and the terms marked as additions to the report.
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.
@@ -71,8 +72,8 @@ dcc_planner:
       # bound on each quaternion-rate component u_rho [1/s]
       max_quaternion_rate: 2.0
     weights:
-      # Gamma_p: mean contact point towards its target (eq. 57) [1/m^2]
-      contact_centroid: 100.0
+      # Gamma_p: mean contact point towards its target (eq. 57). The authors published 100; with 100 the walk to (0.3, 0.3) stopped 0.137 m short, standing on one foot, and with 1000 it reached its goal, as the straight, turning, TALOS and variant walks do [1/m^2]
+      contact_centroid: 1000.0
       # Gamma_Gh^p: linear momentum towards m x'* (eq. 58)
       com_velocity: 1.0
       # per-axis weights W_v of eq. (58): along the direction of travel, across it, vertical
