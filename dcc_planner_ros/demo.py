@@ -74,6 +74,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     goal_pub = demo.create_publisher(PoseStamped, "goal_pose", 10)
     x, y, yaw = goal
     rows, seen, settled, reached = [], 0, 0, False
+    feet, weight = _feet_and_weight(settings)
+    threshold = 0.05 * weight    # walk's contact threshold
     t0 = time.monotonic()
     last_goal = -1.0
     progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
@@ -104,7 +106,10 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
                 progress(f"cycle {cycles:3d}  t {0.2 * cycles:5.1f} s  solve {float(row['solve_time_s']):6.2f} s  "
                          f"it {row['iterations']:>4}  {row['mode']:13s} distance to goal {d:.3f} m  "
                          f"yaw error {e:.3f} rad")
-                if d <= settings.walk.goal_tolerance and e <= settings.walk.yaw_tolerance:
+                # as in walk: within tolerance, both feet on the ground, for settle_cycles cycles
+                # (measured: without the feet, a demo counted as reached with its left foot in mid-swing)
+                if d <= settings.walk.goal_tolerance and e <= settings.walk.yaw_tolerance and \
+                        _both_feet_down(points, forces, feet, threshold):
                     settled += 1
                     if settled >= settings.walk.settle_cycles:
                         reached = True
@@ -118,15 +123,33 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     return _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc)
 
 
+def _feet_and_weight(settings) -> tuple[dict, float]:
+    """The contact-point indices of each foot, and the robot's weight m |g| [N]."""
+    from .robot_model import RobotModel
+    robot = RobotModel(settings.robot)
+    names = [cp.name for cp in robot.contact_points]
+    feet = {foot: [i for i, n in enumerate(names) if n.startswith(foot)] for foot in ("left", "right")}
+    return feet, robot.mass * 9.81
+
+
+def _both_feet_down(points, forces, feet, threshold) -> bool:
+    """In the newest plan received, at its first knot, each foot bears load with its points down (walk's
+    foot_contact)."""
+    from msg_conversion.plan import contact_points_to_arrays, forces_from_message
+    if not points or not forces:
+        return False
+    P = contact_points_to_arrays(points[max(points)])[1][0].T           # (3, nc)
+    F = forces_from_message(forces[len(forces) - 1])[0].T
+    return all(F[2, idx].sum() > threshold and P[2, idx].max() < 5e-3 for idx in feet.values())
+
+
 def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc) -> dict:
     """summary.json and demo.png from the messages the demo received."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
 
-    from .robot_model import RobotModel
     from .walk import plot_run, touchdowns_from
-    robot = RobotModel(settings.robot)
-    names = [cp.name for cp in robot.contact_points]
-    feet = {foot: [i for i, n in enumerate(names) if n.startswith(foot)] for foot in ("left", "right")}
+    feet, weight = _feet_and_weight(settings)
+    threshold = 0.05 * weight
     stamps = sorted(points)
     n = min(len(stamps), len(forces))
     t = np.array([(s - stamps[0]) * 1e-9 for s in stamps[:n]])
@@ -134,7 +157,6 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
     F = np.array([forces_from_message(forces[k])[0].T for k in range(n)])
     solve = np.array([float(r["solve_time_s"]) for r in rows]) if rows else np.array([np.nan])
     advance = settings.walk.advance_knots * settings.horizon.dt
-    threshold = 0.05 * robot.mass * 9.81
     summary = {
         "robot": settings.robot.name, "complementarity": settings.contact.normal, "planar": settings.contact.planar,
         "goal": {"x": goal[0], "y": goal[1], "yaw": goal[2]}, "reached": reached,
@@ -154,5 +176,5 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
     if n:
         com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,
                          coms[s].poses[0].pose.position.z] if s in coms else [np.nan] * 3 for s in stamps[:n]])
-        plot_run(t, P, F, com, feet, robot.mass * 9.81, summary, out / "demo.png")
+        plot_run(t, P, F, com, feet, weight, summary, out / "demo.png")
     return summary

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -51,3 +52,29 @@ def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
     with open(out / "demo.mcap", "rb") as f:
         from mcap.reader import make_reader
         assert make_reader(f).get_summary().statistics.message_count > 0
+
+
+def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, icub_symbolic):
+    """The demo's reached needs both feet bearing load on the ground, as walk's does."""
+    import dataclasses
+
+    from dcc_planner_ros.demo import _both_feet_down, _feet_and_weight
+    from dcc_planner_ros.ocp import DCCProblem
+    from dcc_planner_ros.plan_output import standing_plan
+    from dcc_planner_ros.planner_state import standing_state
+    from msg_conversion.plan import contact_forces, contact_points
+
+    problem = DCCProblem(icub, icub_settings, icub_symbolic)
+    feet, weight = _feet_and_weight(icub_settings)
+    assert weight == pytest.approx(icub.mass * 9.81)
+    plan = standing_plan(problem, standing_state(problem), 10**9, "world")
+    assert plan.contact_forces[0, :, 2].sum() == pytest.approx(weight, rel=1e-6)   # the weight is borne
+    assert _both_feet_down({1: contact_points(plan)}, {0: contact_forces(plan)}, feet, 0.05 * weight)
+    left = feet["left"]
+    pos, frc = plan.contact_positions.copy(), plan.contact_forces.copy()
+    pos[:, left, 2] += 0.03                      # the left foot 3 cm up, its load on the right foot
+    frc[:, feet["right"], :] += frc[:, left, :].sum(axis=1, keepdims=True) / len(feet["right"])
+    frc[:, left, :] = 0.0
+    swing = dataclasses.replace(plan, contact_positions=pos, contact_forces=frc)
+    assert not _both_feet_down({1: contact_points(swing)}, {0: contact_forces(swing)}, feet, 0.05 * weight)
+    assert not _both_feet_down({}, {}, feet, 0.05 * weight)

@@ -179,16 +179,20 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     rate["paused"] = False
     during_solve = planner.cycles == 0
     rate["hz"] = 100.0
-    while planner.cycles < 1 and time.monotonic() - t0 < 240:
+    # each phase has its own deadline: the cold solve took 185 s (1119 iterations) on a loaded machine
+    # sharing its 2 cores with three walks, where 60-130 s is usual
+    while planner.cycles < 1 and time.monotonic() - t0 < 480:
         time.sleep(0.1)
     # a failed solve: a base spinning at 20 rad/s (valid, finite, but beyond eq. 56's bound)
     rate["spin"] = 20.0            # fresh states of the spinning base until a cycle has planned from one
-    while planner.last_cycle.get("success", True) and time.monotonic() - t0 < 300:
+    t_phase = time.monotonic()
+    while planner.last_cycle.get("success", True) and time.monotonic() - t_phase < 180:
         time.sleep(0.1)
     failed_cycle = dict(planner.last_cycle)
     rate["spin"] = 0.0
     target = planner.cycles + 2
-    while planner.cycles < target and time.monotonic() - t0 < 400:
+    t_phase = time.monotonic()
+    while planner.cycles < target and time.monotonic() - t_phase < 180:
         time.sleep(0.1)
     stop.set()
     time.sleep(1.0)
