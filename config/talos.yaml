@@ -70,7 +70,7 @@ dcc_planner:
       # bound on each quaternion-rate component u_rho [1/s]
       max_quaternion_rate: 2.0
     weights:
-      # Gamma_p: mean contact point towards its target (eq. 57). The authors published 100; with 100 the walk to (0.3, 0.3) stopped 0.137 m short, standing on one foot, and with 1000 it reached its goal, as the straight, turning, TALOS and variant walks do [1/m^2]
+      # Gamma_p: mean contact point towards its target (eq. 57). The authors published 100; with 100 the iCub walk to (0.3, 0.3) stopped 0.137 m short, standing on one foot, and with 1000 it reached its goal, as the iCub straight, turning and variant walks and the TALOS walk do [1/m^2]
       contact_centroid: 1000.0
       # Gamma_Gh^p: linear momentum towards m x'* (eq. 58)
       com_velocity: 1.0

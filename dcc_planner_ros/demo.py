@@ -54,6 +54,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     from msg_conversion.state import stamp_to_ns
 
     settings = load_settings(params)
+    feet, weight = _feet_and_weight(settings)     # before the processes start: nothing to stop if it fails
+    threshold = 0.05 * weight                     # walk's contact threshold
     out.mkdir(parents=True, exist_ok=True)
     log = out / "demo.mcap"
     node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
@@ -74,8 +76,6 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     goal_pub = demo.create_publisher(PoseStamped, "goal_pose", 10)
     x, y, yaw = goal
     rows, seen, settled, reached = [], 0, 0, False
-    feet, weight = _feet_and_weight(settings)
-    threshold = 0.05 * weight    # walk's contact threshold
     t0 = time.monotonic()
     last_goal = -1.0
     progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
@@ -134,7 +134,8 @@ def _feet_and_weight(settings) -> tuple[dict, float]:
 
 def _both_feet_down(points, forces, feet, threshold) -> bool:
     """In the newest plan received, at its first knot, each foot bears load with its points down (walk's
-    foot_contact)."""
+    foot_contact). The first knot is the state the node planned from, a cycle behind the walk's check,
+    and the forces message carries no stamp, so it is the newest received."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
     if not points or not forces:
         return False

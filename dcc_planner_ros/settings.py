@@ -146,9 +146,9 @@ class WeightSettings:
     """Weights w of the cost (69); each term's equation in its description."""
 
     contact_centroid: float = param(1000.0, "Gamma_p: mean contact point towards its target (eq. 57). The "
-                                    "authors published 100; with 100 the walk to (0.3, 0.3) stopped 0.137 m "
+                                    "authors published 100; with 100 the iCub walk to (0.3, 0.3) stopped 0.137 m "
                                     "short, standing on one foot, and with 1000 it reached its goal, as the "
-                                    "straight, turning, TALOS and variant walks do", unit="1/m^2", lo=0.0, hi=1e6)
+                                    "iCub straight, turning and variant walks and the TALOS walk do", unit="1/m^2", lo=0.0, hi=1e6)
     com_velocity: float = param(1.0, "Gamma_Gh^p: linear momentum towards m x'* (eq. 58)", lo=0.0, hi=1e6)
     com_velocity_axes: list = param([10.0, 0.1, 1.0], "per-axis weights W_v of eq. (58): along the "
                                     "direction of travel, across it, vertical", lo=0.0, hi=1e6, length=3)

@@ -55,7 +55,8 @@ def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
 
 
 def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, icub_symbolic):
-    """The demo's reached needs both feet bearing load on the ground, as walk's does."""
+    """The check behind the demo's reached (run_demo counts a cycle as settled only when it holds): both
+    feet bearing load on the ground, as walk's foot_contact asks."""
     import dataclasses
 
     from dcc_planner_ros.demo import _both_feet_down, _feet_and_weight
@@ -76,5 +77,16 @@ def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, i
     frc[:, feet["right"], :] += frc[:, left, :].sum(axis=1, keepdims=True) / len(feet["right"])
     frc[:, left, :] = 0.0
     swing = dataclasses.replace(plan, contact_positions=pos, contact_forces=frc)
-    assert not _both_feet_down({1: contact_points(swing)}, {0: contact_forces(swing)}, feet, 0.05 * weight)
-    assert not _both_feet_down({}, {}, feet, 0.05 * weight)
+    threshold = 0.05 * weight
+    assert not _both_feet_down({1: contact_points(swing)}, {0: contact_forces(swing)}, feet, threshold)
+    # the newest messages count: points by their stamp, forces by arrival
+    stand_p, stand_f, swing_p, swing_f = (contact_points(plan), contact_forces(plan), contact_points(swing),
+                                          contact_forces(swing))
+    assert not _both_feet_down({1: stand_p, 2: swing_p}, {0: stand_f, 1: swing_f}, feet, threshold)
+    assert _both_feet_down({2: stand_p, 1: swing_p}, {0: swing_f, 1: stand_f}, feet, threshold)
+    # each condition alone: a foot up but still loaded, and a foot down but unloaded
+    up_loaded = dataclasses.replace(plan, contact_positions=pos)
+    down_unloaded = dataclasses.replace(plan, contact_forces=frc)
+    assert not _both_feet_down({1: contact_points(up_loaded)}, {0: stand_f}, feet, threshold)
+    assert not _both_feet_down({1: stand_p}, {0: contact_forces(down_unloaded)}, feet, threshold)
+    assert not _both_feet_down({}, {}, feet, threshold)
