@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .plan_output import foot_down, load_threshold
 from .settings import load_settings
 
 
@@ -54,8 +55,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     from msg_conversion.state import stamp_to_ns
 
     settings = load_settings(params)
-    feet, weight = _feet_and_weight(settings)     # before the processes start: nothing to stop if it fails
-    threshold = 0.05 * weight                     # walk's contact threshold
+    feet, mass = _feet_and_mass(settings)     # before the processes start: nothing to stop if it fails
+    threshold = load_threshold(mass)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "demo.mcap"
     node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
@@ -120,16 +121,15 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
         demo.destroy_node()
         rclpy.shutdown()
         node_rc, mock_rc = _stop(node), _stop(mock)
-    return _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc)
+    return _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass)
 
 
-def _feet_and_weight(settings) -> tuple[dict, float]:
-    """The contact-point indices of each foot, and the robot's weight m |g| [N]."""
+def _feet_and_mass(settings) -> tuple[dict, float]:
+    """The contact-point indices of each foot, and the robot's mass [kg]."""
     from .robot_model import RobotModel
     robot = RobotModel(settings.robot)
-    names = [cp.name for cp in robot.contact_points]
-    feet = {foot: [i for i, n in enumerate(names) if n.startswith(foot)] for foot in ("left", "right")}
-    return feet, robot.mass * 9.81
+    feet = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot] for foot in ("left", "right")}
+    return feet, robot.mass
 
 
 def _both_feet_down(points, forces, feet, threshold) -> bool:
@@ -141,16 +141,16 @@ def _both_feet_down(points, forces, feet, threshold) -> bool:
         return False
     P = contact_points_to_arrays(points[max(points)])[1][0].T           # (3, nc)
     F = forces_from_message(forces[len(forces) - 1])[0].T
-    return all(F[2, idx].sum() > threshold and P[2, idx].max() < 5e-3 for idx in feet.values())
+    return all(bool(foot_down(P, F, idx, threshold)) for idx in feet.values())
 
 
-def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc) -> dict:
-    """summary.json and demo.png from the messages the demo received."""
+def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass) -> dict:
+    """summary.json and demo.png from the messages the demo received; `feet` and `mass` from
+    _feet_and_mass."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
 
     from .walk import plot_run, touchdowns_from
-    feet, weight = _feet_and_weight(settings)
-    threshold = 0.05 * weight
+    threshold = load_threshold(mass)
     stamps = sorted(points)
     n = min(len(stamps), len(forces))
     t = np.array([(s - stamps[0]) * 1e-9 for s in stamps[:n]])
@@ -177,5 +177,5 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
     if n:
         com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,
                          coms[s].poses[0].pose.position.z] if s in coms else [np.nan] * 3 for s in stamps[:n]])
-        plot_run(t, P, F, com, feet, weight, summary, out / "demo.png")
+        plot_run(t, P, F, com, feet, mass * 9.81, summary, out / "demo.png")
     return summary

@@ -20,12 +20,24 @@ from .ocp import DCCProblem
 from .robot_model import quat_rate_map
 
 
+GROUND_HEIGHT = 5e-3     # a contact point lower than this is on the ground [m]
+LOAD_FRACTION = 0.05     # a foot carrying more than this share of the weight m |g| is loaded
+
+
+def load_threshold(mass: float) -> float:
+    """The normal force [N] above which a foot of a robot of `mass` [kg] counts as loaded."""
+    return LOAD_FRACTION * mass * 9.81
+
+
+def foot_down(P: np.ndarray, F: np.ndarray, idx: list, threshold: float) -> np.ndarray:
+    """Whether a foot (its points `idx`) carries more than `threshold` [N] with all its points on the
+    ground; P, F are the points and forces, (..., 3, nc), at one knot or many."""
+    return (F[..., 2, idx].sum(axis=-1) > threshold) & (P[..., 2, idx].max(axis=-1) < GROUND_HEIGHT)
+
+
 def contact_mask(problem: DCCProblem, X: np.ndarray, foot: str, threshold: float) -> np.ndarray:
     """(K,) whether a foot carries more than `threshold` [N] with all its points on the ground."""
-    idx = problem.feet_index[foot]
-    f = problem.X.get_np(X, "f")       # (K, 3, nc)
-    p = problem.X.get_np(X, "p")
-    return (f[:, 2, idx].sum(axis=1) > threshold) & (p[:, 2, idx].max(axis=1) < 5e-3)
+    return foot_down(problem.X.get_np(X, "p"), problem.X.get_np(X, "f"), problem.feet_index[foot], threshold)
 
 
 def foot_yaw_from_points(points: np.ndarray) -> float:
@@ -37,7 +49,7 @@ def foot_yaw_from_points(points: np.ndarray) -> float:
 
 def planned_footsteps(problem: DCCProblem, X: np.ndarray) -> list[tuple[str, float, float, float, float]]:
     """(foot, x, y, yaw, t) of each touchdown in a plan: a foot that was off becomes loaded and down."""
-    threshold = 0.05 * problem.robot.mass * 9.81
+    threshold = load_threshold(problem.robot.mass)
     out = []
     P = problem.X.get_np(X, "p")
     for foot in ("left", "right"):
@@ -79,7 +91,7 @@ def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id:
     L = problem.X
     x = chi.copy()
     p, com = L.get_np(x, "p"), L.get_np(x, "com")
-    down = p[2] < 5e-3
+    down = p[2] < GROUND_HEIGHT
     f = np.zeros_like(p)
     if down.any():
         f[:, down] = standing_forces(problem, p[:, down], com)

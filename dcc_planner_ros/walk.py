@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .ocp import DCCProblem, Solution
+from .plan_output import foot_down, load_threshold
 from .planner_state import standing_state
 from .receding_horizon import Goal, RecedingHorizonPlanner
 from .robot_model import RobotModel
@@ -90,9 +91,8 @@ def plan_check_maxima(checks: list) -> dict:
 
 def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
     """A foot is in contact when its normal force exceeds `threshold` [N] and its points are down."""
-    idx = problem.feet_index[foot]
-    f, p = problem.X.get_np(chi, "f"), problem.X.get_np(chi, "p")
-    return bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
+    return bool(foot_down(problem.X.get_np(chi, "p"), problem.X.get_np(chi, "f"), problem.feet_index[foot],
+                          threshold))
 
 
 def touchdowns_from(times, P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) -> list[dict]:
@@ -101,7 +101,7 @@ def touchdowns_from(times, P: np.ndarray, F: np.ndarray, feet_index: dict, thres
     for foot, idx in feet_index.items():
         was = True
         for t, p, f in zip(times, P, F):
-            now = bool(f[2, idx].sum() > threshold and p[2, idx].max() < 5e-3)
+            now = bool(foot_down(p, f, idx, threshold))
             if now and not was:
                 c = p[:, idx].mean(axis=1)
                 out.append({"foot": foot, "t": float(t), "x": float(c[0]), "y": float(c[1])})
@@ -114,7 +114,7 @@ def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
     X = problem.X
     P = np.array([X.get_np(c, "p") for c in states])
     F = np.array([X.get_np(c, "f") for c in states])
-    return touchdowns_from(times, P, F, problem.feet_index, 0.05 * problem.robot.mass * 9.81)
+    return touchdowns_from(times, P, F, problem.feet_index, load_threshold(problem.robot.mass))
 
 
 class WalkLog:
@@ -222,7 +222,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         if failed_in_row >= w.max_failed_cycles:
             progress(f"giving up: {failed_in_row} failed cycles in a row")
             break
-        both_down = all(foot_contact(problem, chi, f, 0.05 * problem.robot.mass * 9.81) for f in ("left", "right"))
+        both_down = all(foot_contact(problem, chi, f, load_threshold(problem.robot.mass)) for f in ("left", "right"))
         if dist <= w.goal_tolerance and yaw_err <= w.yaw_tolerance and both_down:
             settled += 1
             if settled >= w.settle_cycles:

@@ -59,25 +59,25 @@ def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, i
     feet bearing load on the ground, as walk's foot_contact asks."""
     import dataclasses
 
-    from dcc_planner_ros.demo import _both_feet_down, _feet_and_weight
+    from dcc_planner_ros.demo import _both_feet_down, _feet_and_mass
     from dcc_planner_ros.ocp import DCCProblem
-    from dcc_planner_ros.plan_output import standing_plan
+    from dcc_planner_ros.plan_output import load_threshold, standing_plan
     from dcc_planner_ros.planner_state import standing_state
     from msg_conversion.plan import contact_forces, contact_points
 
     problem = DCCProblem(icub, icub_settings, icub_symbolic)
-    feet, weight = _feet_and_weight(icub_settings)
-    assert weight == pytest.approx(icub.mass * 9.81)
+    feet, mass = _feet_and_mass(icub_settings)
+    assert mass == pytest.approx(icub.mass) and feet == problem.feet_index
+    weight, threshold = mass * 9.81, load_threshold(mass)
     plan = standing_plan(problem, standing_state(problem), 10**9, "world")
     assert plan.contact_forces[0, :, 2].sum() == pytest.approx(weight, rel=1e-6)   # the weight is borne
-    assert _both_feet_down({1: contact_points(plan)}, {0: contact_forces(plan)}, feet, 0.05 * weight)
+    assert _both_feet_down({1: contact_points(plan)}, {0: contact_forces(plan)}, feet, threshold)
     left = feet["left"]
     pos, frc = plan.contact_positions.copy(), plan.contact_forces.copy()
     pos[:, left, 2] += 0.03                      # the left foot 3 cm up, its load on the right foot
     frc[:, feet["right"], :] += frc[:, left, :].sum(axis=1, keepdims=True) / len(feet["right"])
     frc[:, left, :] = 0.0
     swing = dataclasses.replace(plan, contact_positions=pos, contact_forces=frc)
-    threshold = 0.05 * weight
     assert not _both_feet_down({1: contact_points(swing)}, {0: contact_forces(swing)}, feet, threshold)
     # the newest messages count: points by their stamp, forces by arrival
     stand_p, stand_f, swing_p, swing_f = (contact_points(plan), contact_forces(plan), contact_points(swing),
