@@ -229,6 +229,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "max_com_consistency_error": summary["max_com_consistency_error"],
                     "max_friction_violation": summary["max_friction_violation"],
                     "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
+                    "max_contact_product_N_m": summary["max_contact_product_N_m"],
                     "converged_plans": summary["converged_plans"],
                     "out": str(folder) if folder else None})
         if progress:
@@ -247,7 +248,9 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
             out["cases"] += planner_cases(robot, cycles=cycles, progress=progress, only=only)
         if "solvers" in suites:
             from .solver_bench import solver_cases
-            out["cases"] += solver_cases(load_robot_settings(robot), repeats=min(cycles, 3), progress=progress)
+            # in fatrop's stage form (solver_bench.solver_cases), DCC on its rate
+            rate = load_robot_settings(robot).replace(**{"contact.dcc_discretization": "rate"})
+            out["cases"] += solver_cases(rate, repeats=min(cycles, 3), progress=progress)
     if "scenarios" in suites:
         out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
     return out

@@ -53,6 +53,21 @@ FLAT = Terrain()
 # end, every knot after the initial (measured) one is constrained, the last included.
 STATE_AT_INTERVAL_END: dict[str, bool] = {"dcc": False, "hyperbolic": True, "classical": True}
 
+# How DCC (14) is imposed on an interval of the discretized problem (settings.contact.dcc_discretization).
+# "rate" (the default) bounds zeta = d/dt(h n^T f) at the interval's start, as (14) reads. Under
+# forward Euler the product at the next knot is phi_k+1 = phi_k + dt zeta + dt^2 h' (n^T f)', and the
+# cross term is not bounded: in a walk's turn a point rose 7.6 mm while its force rose to 10.2 N in
+# one interval (phi = 0.078 N m, 30 times eps / K_bs) with the rate form's residual 0 (measured).
+# "difference" bounds the product's finite difference between the interval's two knots,
+# (phi_k+1 - phi_k) / dt <= -K_bs phi_k + eps (:func:`dcc_difference`), read from both knots' state
+# variables, so that phi_k+1 <= (1 - K_bs dt) phi_k + dt eps. That closes the gap (h n^T f <= dt eps
+# at every knot after the first), but with K_bs dt >= 1 (the authors' 20 x 0.1 = 2) it is no longer
+# a bound on a rate: it reads phi_k + phi_k+1 <= dt eps, the classical relaxation (9) over two knots,
+# and it loses what DCC is for. Measured on the walks: TALOS and the turn failed or stood where the
+# rate form reaches (README). The same bound written on the Euler step of the start state (zeta +
+# dt h' (n^T f)', equal at a feasible point) was worse still: TALOS stood for 10 s.
+DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference")
+
 
 @dataclass(frozen=True)
 class ComplementarityParameters:
@@ -84,6 +99,23 @@ def sech(z):
 def complementarity_product(h, f_n):
     """phi = h(p) n(p)^T f, the product that complementarity drives to zero (eq. 8)."""
     return h * f_n
+
+
+def contact_product(terrain: Terrain, p, f):
+    """phi = h(p) n(p)^T f of one contact point (eq. 8)."""
+    return complementarity_product(terrain.height(p), ca.dot(terrain.normal(p), f))
+
+
+def dcc_difference(prm: ComplementarityParameters, phi, phi_next, dt: float):
+    """DCC (14) over one interval of a discretized problem, as (g, lower, upper):
+    (phi_k+1 - phi_k) / dt <= -K_bs phi_k + eps (see :data:`DCC_DISCRETIZATIONS`)."""
+    return (phi_next - phi) / dt + prm.dcc_gain * phi, -ca.inf, prm.dcc_epsilon
+
+
+def dcc_difference_residual(prm: ComplementarityParameters, phi, phi_next, dt: float) -> np.ndarray:
+    """How far each point violates :func:`dcc_difference` (0 where it holds), numerically."""
+    g, _, ub = dcc_difference(prm, np.asarray(phi, float), np.asarray(phi_next, float), dt)
+    return np.maximum(np.asarray(g, float).ravel() - ub, 0.0)
 
 
 def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):

@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, normal_complementarity, normal_rates,
-                              planar_complementarity, planar_velocity)
+from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, contact_product, dcc_difference,
+                              normal_complementarity, normal_rates, planar_complementarity, planar_velocity)
 from .robot_model import RobotModel
 from .settings import Settings
 from .symbolic_model import SymbolicModel, quat_rate_map, rotation_from_quat
@@ -158,6 +158,9 @@ class DCCProblem:
         self.n = robot.n_joints
         self.prm = ComplementarityParameters.from_settings(settings.contact)
         self.normal_kind, self.planar_kind = settings.contact.normal, settings.contact.planar
+        # DCC (14) on the product's finite difference between knots, or on its rate at the
+        # interval's start (complementarity.DCC_DISCRETIZATIONS)
+        self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
         # indices of each foot's contact points, "left" and "right"
         self.feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
                             for foot in ("left", "right")}
@@ -259,9 +262,14 @@ class DCCProblem:
             p_n, f_n_state = X.get(x_next, "p"), X.get(x_next, "f")
         else:
             p_n, f_n_state = p, f
+        p_end, f_end = X.get(x_next, "p"), X.get(x_next, "f")
         for i in range(self.nc):
-            hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_n[:, i], f_n_state[:, i], p_dot[:, i], u_f[:, i])
-            g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
+            if self.dcc_difference:                                                        # (14), between knots
+                g, _, ub = dcc_difference(prm_relaxed, contact_product(FLAT, p[:, i], f[:, i]),
+                                          contact_product(FLAT, p_end[:, i], f_end[:, i]), self.dt)
+            else:
+                hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_n[:, i], f_n_state[:, i], p_dot[:, i], u_f[:, i])
+                g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
             comp.append(g - ub)                                                            # (9), (14), (21)
             planar = planar_complementarity(self.planar_kind, prm_relaxed, p_dot[:, i], f[:, i])
             if planar is not None:                                                         # (102)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .complementarity import STATE_AT_INTERVAL_END, ComplementarityParameters, normal_residual
+from .complementarity import STATE_AT_INTERVAL_END, ComplementarityParameters, dcc_difference_residual, normal_residual
 from .ocp import DCCProblem, References, Solution
 from .robot_model import rotation_from_quat
 
@@ -47,6 +47,7 @@ class PlanCheck:
     max_contact_point_error: float
     max_friction_violation: float
     max_loaded_slip_speed: float     # planar speed of a contact point carrying more than 10 N [m/s]
+    max_contact_product: float       # h n^T f (eq. 8) at the knots after the first (the measured one) [N m]
 
 
 class RecedingHorizonPlanner:
@@ -277,6 +278,7 @@ class RecedingHorizonPlanner:
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
         comp = slip = 0.0
+        product = max(float(np.max(X.get_np(chi, "p")[2] * X.get_np(chi, "f")[2])) for chi in sol.X[1:])
         at_end = STATE_AT_INTERVAL_END[self.settings.contact.normal]
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
@@ -287,6 +289,11 @@ class RecedingHorizonPlanner:
                 slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
             if at_end:           # the state the variant's condition reads (complementarity.py)
                 p, f = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-            r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2], U.get_np(u, "u_f")[2])
+            if P.dcc_difference:   # (14) between the interval's knots
+                p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
+                r = dcc_difference_residual(self.prm, p[2] * f[2], p1[2] * f1[2], P.dt)
+            else:
+                r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2],
+                                    U.get_np(u, "u_f")[2])
             comp = max(comp, float(r.max()))
-        return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip)
+        return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0))

@@ -126,10 +126,12 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     (the reference of the cost and of the first control)."""
     if settings.solver.derivatives != "structured":
         raise ValueError("the solvers bench calls the compiled library: solver.derivatives must be structured")
-    if settings.contact.normal != "dcc":
+    if settings.contact.normal != "dcc" or settings.contact.dcc_discretization != "rate":
         # fatrop's stage form needs each interval's rows to depend on (x_k, u_k) only; the classical and
-        # hyperbolic conditions read x_{k+1} (complementarity.STATE_AT_INTERVAL_END)
-        raise ValueError("the solvers bench runs the DCC variant (contact.normal dcc)")
+        # hyperbolic conditions and DCC's finite difference read x_{k+1} (complementarity.STATE_AT_INTERVAL_END,
+        # DCC_DISCRETIZATIONS)
+        raise ValueError("the solvers bench runs the DCC variant on its rate (contact.normal dcc, "
+                         "contact.dcc_discretization rate)")
     t0 = time.perf_counter()
     problem, args, cold = warm_start_point(settings)
     point_s = time.perf_counter() - t0

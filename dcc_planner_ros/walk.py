@@ -86,7 +86,8 @@ def plan_check_maxima(checks: list) -> dict:
             "max_com_consistency_error": max(c.max_com_consistency_error for c in checks),
             "max_contact_point_error": max(c.max_contact_point_error for c in checks),
             "max_friction_violation": max(c.max_friction_violation for c in checks),
-            "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in checks)}
+            "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in checks),
+            "max_contact_product_N_m": max(c.max_contact_product for c in checks)}
 
 
 def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:

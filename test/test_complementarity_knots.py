@@ -56,3 +56,73 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
     assert unloaded[0] <= ub[0] + 1e-9, f"{kind}: an unloaded point may lift"
     # which state the condition reads (the interval's end for the classical and hyperbolic variants)
     assert STATE_AT_INTERVAL_END[kind] == (kind != "dcc")
+
+
+# One interval of a walk's turn (measured, session 5): a point 0.3 mm up with 0.24 N rose to 7.6 mm
+# while its force rose to 10.2 N, h n^T f = 0.078 N m at the next knot, 30 times eps / K_bs.
+GAP_START = (3e-4, 0.24)                  # h [m], n^T f [N] at the interval's start
+GAP_END = (7.6e-3, 10.2)                  # at its end
+
+
+@pytest.mark.parametrize("discretization", ["difference", "rate"])
+def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings, icub_symbolic, discretization):
+    """DCC (14) as a bound on the rate at the interval's start lets the product jump between knots by
+    the Euler cross term dt^2 h' (n^T f)'; on the product's finite difference it does not."""
+    settings = icub_settings.replace(**{"contact.normal": "dcc", "contact.dcc_discretization": discretization,
+                                        "horizon.knots": 2, "solver.derivatives": "casadi"})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    X, U = P.X, P.U
+    dt = P.dt
+    assert P.dcc_difference == (discretization == "difference")
+    chi = standing_state(P)
+    refs = References(centroid_target=X.get_np(chi, "p")[:2].mean(axis=1), foot_yaw=0.0,
+                      com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=np.eye(3))
+    p0, f0 = X.get_np(chi, "p").copy(), X.get_np(chi, "f").copy()
+    p0[2, 0], f0[:, 0] = GAP_START[0], [0.0, 0.0, GAP_START[1]]
+    X.set_np(chi, "p", p0)
+    X.set_np(chi, "f", f0)
+    u = np.zeros(P.nu)
+    up, uf = U.get_np(u, "u_p").copy(), U.get_np(u, "u_f").copy()
+    up[2, 0] = (GAP_END[0] - GAP_START[0]) / dt
+    uf[2, 0] = (GAP_END[1] - GAP_START[1]) / dt
+    U.set_np(u, "u_p", up)
+    U.set_np(u, "u_f", uf)
+    x1 = np.asarray(chi + dt * np.asarray(P.dynamics(chi, u)).ravel())   # the Euler step (multiple shooting)
+    p1, f1 = X.get_np(x1, "p"), X.get_np(x1, "f")
+    phi0, phi1 = GAP_START[0] * GAP_START[1], p1[2, 0] * f1[2, 0]
+    assert phi1 == pytest.approx(GAP_END[0] * GAP_END[1], rel=1e-9)
+    n_comp = P.nc
+    g, _ = P.interval(chi, u, x1, refs.vector(), P.frame_weights[-1])
+    row, ub = np.asarray(g).ravel()[-n_comp], P.g_block_ub[-n_comp]
+    eps, K = settings.contact.dcc_epsilon, settings.contact.dcc_gain
+    if discretization == "rate":
+        assert row <= ub, "the rate form admits the jump: the gap the difference form closes"
+        assert phi1 > 10 * dt * eps
+    else:
+        assert row > ub + 0.5, f"the difference form rejects h n^T f = {phi1:.3f} N m at the next knot"
+        # the row is the product's finite difference (14), read from the end state
+        assert row - ub == pytest.approx((phi1 - phi0) / dt + K * phi0 - eps, rel=1e-9)
+
+
+def test_dcc_difference_keeps_the_product_below_dt_eps():
+    """Wherever the difference form holds, h n^T f at the next knot is at most (1 - K_bs dt) phi + dt eps,
+    and so at most dt eps with the authors' K_bs dt = 2; the rate form, over the same Euler steps, is not."""
+    from dcc_planner_ros.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
+    prm = ComplementarityParameters()
+    dt = 0.1
+    rng = np.random.default_rng(7)
+    n = 100_000
+    # points on the ground, unloaded or neither, rising or falling, loading or unloading
+    h = np.where(rng.random(n) < 0.4, 0.0, rng.uniform(0, 0.01, n))
+    f = np.where(rng.random(n) < 0.4, 0.0, rng.uniform(0, 50.0, n))
+    h_dot, f_dot = rng.uniform(-0.1, 0.1, n), rng.uniform(-100.0, 100.0, n)
+    h1, f1 = h + dt * h_dot, f + dt * f_dot                 # the Euler step
+    phi, phi1 = h * f, h1 * f1
+    admissible = (h1 >= 0) & (f1 >= 0)                      # (48) and the unilateral force at the next knot
+    keep = admissible & (dcc_difference_residual(prm, phi, phi1, dt) == 0.0)
+    assert keep.sum() > 1000 and (keep & (phi1 > 1e-3)).sum() > 100
+    bound = (1 - prm.dcc_gain * dt) * phi + dt * prm.dcc_epsilon
+    assert np.all(phi1[keep] <= bound[keep] + 1e-12)
+    assert phi1[keep].max() <= dt * prm.dcc_epsilon + 1e-12
+    rate_ok = admissible & (normal_residual("dcc", prm, h, f, h_dot, f_dot) == 0.0)
+    assert phi1[rate_ok].max() > 10 * dt * prm.dcc_epsilon
