@@ -34,7 +34,7 @@ dcc_planner:
       normal: dcc
       # planar complementarity variant (tanh | relaxed)
       planar: tanh
-      # how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) at the interval's start, as (14) reads (a loaded point can rise between knots by the Euler cross term dt^2 h' (n^T f)'); 'difference' bounds the product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at every knot, but with K_bs dt >= 1 it is a classical bound over two knots and the walks step less (complementarity.DCC_DISCRETIZATIONS) (rate | difference)
+      # how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) at each interval's start, as (14) reads (a point can then carry force in the air at a knot); 'difference' bounds the product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at every knot; 'both_ends' imposes (14) at each interval's end too (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends)
       dcc_discretization: rate
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3

@@ -54,19 +54,21 @@ FLAT = Terrain()
 STATE_AT_INTERVAL_END: dict[str, bool] = {"dcc": False, "hyperbolic": True, "classical": True}
 
 # How DCC (14) is imposed on an interval of the discretized problem (settings.contact.dcc_discretization).
-# "rate" (the default) bounds zeta = d/dt(h n^T f) at the interval's start, as (14) reads. Under
-# forward Euler the product at the next knot is phi_k+1 = phi_k + dt zeta + dt^2 h' (n^T f)', and the
-# cross term is not bounded: in a walk's turn a point rose 7.6 mm while its force rose to 10.2 N in
-# one interval (phi = 0.078 N m, 30 times eps / K_bs) with the rate form's residual 0 (measured).
+# "rate" (the default) bounds zeta = d/dt(h n^T f) at the interval's start, under the interval's
+# control, as (14) reads. Under forward Euler the product at the next knot is
+# phi_k+1 = phi_k + dt zeta + dt^2 h' (n^T f)', and the cross term is not bounded: in a walk's turn a
+# converged plan had a point 0.5 mm up with 0 N at one knot, 50.6 mm up with 9.9 N at the next
+# (phi = 0.50 N m) and down again at the one after, with both intervals' rows at their bound
+# (measured). Two forms close it:
 # "difference" bounds the product's finite difference between the interval's two knots,
 # (phi_k+1 - phi_k) / dt <= -K_bs phi_k + eps (:func:`dcc_difference`), read from both knots' state
-# variables, so that phi_k+1 <= (1 - K_bs dt) phi_k + dt eps. That closes the gap (h n^T f <= dt eps
-# at every knot after the first), but with K_bs dt >= 1 (the authors' 20 x 0.1 = 2) it is no longer
-# a bound on a rate: it reads phi_k + phi_k+1 <= dt eps, the classical relaxation (9) over two knots,
-# and it loses what DCC is for. Measured on the walks: TALOS and the turn failed or stood where the
-# rate form reaches (README). The same bound written on the Euler step of the start state (zeta +
-# dt h' (n^T f)', equal at a feasible point) was worse still: TALOS stood for 10 s.
-DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference")
+# variables: phi_k+1 <= (1 - K_bs dt) phi_k + dt eps, so with K_bs dt >= 1, h n^T f <= dt eps at every
+# knot after the first. With the authors' K_bs dt = 2 it reads phi_k + phi_k+1 <= dt eps, the
+# classical relaxation (9) over two knots, no longer a bound on a rate. The same bound written on the
+# Euler step of the start state (equal at a feasible point) was a worse NLP: TALOS stood for 10 s.
+# "both_ends" imposes (14) at the interval's end too, at x_k+1 under the interval's control: still a
+# bound on rates. Neither walks every scenario the default does (README, "DCC between knots").
+DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference", "both_ends")
 
 
 @dataclass(frozen=True)

@@ -161,6 +161,7 @@ class DCCProblem:
         # DCC (14) on the product's finite difference between knots, or on its rate at the
         # interval's start (complementarity.DCC_DISCRETIZATIONS)
         self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
+        self.dcc_both_ends = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "both_ends"
         # indices of each foot's contact points, "left" and "right"
         self.feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
                             for foot in ("left", "right")}
@@ -271,6 +272,11 @@ class DCCProblem:
                 hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_n[:, i], f_n_state[:, i], p_dot[:, i], u_f[:, i])
                 g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
             comp.append(g - ub)                                                            # (9), (14), (21)
+            if self.dcc_both_ends:   # (14) at the interval's end too, under the interval's control
+                p_dot_end = planar_velocity(self.planar_kind, self.prm, FLAT.height(p_end[:, i]), u_p[:, i])
+                hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_end[:, i], f_end[:, i], p_dot_end, u_f[:, i])
+                g, _, ub = normal_complementarity("dcc", prm_relaxed, hz, f_n, hz_dot, f_n_dot)
+                comp.append(g - ub)
             planar = planar_complementarity(self.planar_kind, prm_relaxed, p_dot[:, i], f[:, i])
             if planar is not None:                                                         # (102)
                 comp += [planar[0] - planar[2], planar[1] - planar[0]]

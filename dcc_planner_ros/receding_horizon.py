@@ -295,5 +295,9 @@ class RecedingHorizonPlanner:
             else:
                 r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2],
                                     U.get_np(u, "u_f")[2])
+                if P.dcc_both_ends:   # and at its end, under the interval's control
+                    p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
+                    r = np.maximum(r, normal_residual("dcc", self.prm, p1[2], f1[2], U.get_np(u, "u_p")[2],
+                                                      U.get_np(u, "u_f")[2]))
             comp = max(comp, float(r.max()))
         return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0))

@@ -106,12 +106,11 @@ class ContactSettings:
                         choices=("dcc", "hyperbolic", "classical"))
     planar: str = param("tanh", "planar complementarity variant", choices=("tanh", "relaxed"))
     dcc_discretization: str = param("rate", "how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) "
-                                    "at the interval's start, as (14) reads (a loaded point can rise between "
-                                    "knots by the Euler cross term dt^2 h' (n^T f)'); 'difference' bounds the "
-                                    "product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so "
-                                    "that h n^T f <= dt eps at every knot, but with K_bs dt >= 1 it is a "
-                                    "classical bound over two knots and the walks step less "
-                                    "(complementarity.DCC_DISCRETIZATIONS)", choices=("rate", "difference"))
+                                    "at each interval's start, as (14) reads (a point can then carry force in "
+                                    "the air at a knot); 'difference' bounds the product's finite difference, "
+                                    "(phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at "
+                                    "every knot; 'both_ends' imposes (14) at each interval's end too "
+                                    "(complementarity.DCC_DISCRETIZATIONS)", choices=("rate", "difference", "both_ends"))
     friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
     dcc_gain: float = param(20.0, "DCC Baumgarte gain K_bs (eq. 14)", unit="1/s", lo=0.0, hi=1e4)
     dcc_epsilon: float = param(0.05, "DCC relaxation eps (eq. 14)", unit="N m/s", lo=0.0, hi=10.0)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from dcc_planner_ros.complementarity import STATE_AT_INTERVAL_END
-from dcc_planner_ros.ocp import DCCProblem, References
+from dcc_planner_ros.ocp import DCCProblem, References, Solution
+from dcc_planner_ros.receding_horizon import RecedingHorizonPlanner
 from dcc_planner_ros.planner_state import standing_state
 
 LIFT = 0.01      # m, over one interval
@@ -64,7 +65,7 @@ GAP_START = (3e-4, 0.24)                  # h [m], n^T f [N] at the interval's s
 GAP_END = (7.6e-3, 10.2)                  # at its end
 
 
-@pytest.mark.parametrize("discretization", ["difference", "rate"])
+@pytest.mark.parametrize("discretization", ["difference", "rate", "both_ends"])
 def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings, icub_symbolic, discretization):
     """DCC (14) as a bound on the rate at the interval's start lets the product jump between knots by
     the Euler cross term dt^2 h' (n^T f)'; on the product's finite difference it does not."""
@@ -74,6 +75,7 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     X, U = P.X, P.U
     dt = P.dt
     assert P.dcc_difference == (discretization == "difference")
+    assert P.dcc_both_ends == (discretization == "both_ends")
     chi = standing_state(P)
     refs = References(centroid_target=X.get_np(chi, "p")[:2].mean(axis=1), foot_yaw=0.0,
                       com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=np.eye(3))
@@ -91,17 +93,42 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     p1, f1 = X.get_np(x1, "p"), X.get_np(x1, "f")
     phi0, phi1 = GAP_START[0] * GAP_START[1], p1[2, 0] * f1[2, 0]
     assert phi1 == pytest.approx(GAP_END[0] * GAP_END[1], rel=1e-9)
-    n_comp = P.nc
+    n_comp = P.nc * (2 if discretization == "both_ends" else 1)      # point 0's rows come first
     g, _ = P.interval(chi, u, x1, refs.vector(), P.frame_weights[-1])
-    row, ub = np.asarray(g).ravel()[-n_comp], P.g_block_ub[-n_comp]
+    g = np.asarray(g).ravel()
+    row, ub = g[-n_comp], P.g_block_ub[-n_comp]
     eps, K = settings.contact.dcc_epsilon, settings.contact.dcc_gain
-    if discretization == "rate":
-        assert row <= ub, "the rate form admits the jump: the gap the difference form closes"
+    if discretization in ("rate", "both_ends"):
+        assert row <= ub, "the rate at the start admits the jump: the gap the other forms close"
         assert phi1 > 10 * dt * eps
-    else:
+    if discretization == "both_ends":
+        # (14) at the interval's end, under its control: zeta = h' f + h f' at (h1, f1)
+        zeta_end = up[2, 0] * f1[2, 0] + p1[2, 0] * uf[2, 0]
+        assert g[-n_comp + 1] - P.g_block_ub[-n_comp + 1] == pytest.approx(zeta_end + K * phi1 - eps, rel=1e-9)
+        assert g[-n_comp + 1] > P.g_block_ub[-n_comp + 1] + 0.5, "the end of the interval rejects the jump"
+    if discretization == "difference":
         assert row > ub + 0.5, f"the difference form rejects h n^T f = {phi1:.3f} N m at the next knot"
         # the row is the product's finite difference (14), read from the end state
         assert row - ub == pytest.approx((phi1 - phi0) / dt + K * phi0 - eps, rel=1e-9)
+
+    # the hop of the turn's plans: down again in the next interval, both intervals at the rate form's
+    # bound; the planner's independent check reports it for the forms that forbid it
+    u1 = np.zeros(P.nu)
+    up1, uf1 = U.get_np(u1, "u_p").copy(), U.get_np(u1, "u_f").copy()
+    up1[2, 0], uf1[2, 0] = -p1[2, 0] / dt, -f1[2, 0] / dt
+    U.set_np(u1, "u_p", up1)
+    U.set_np(u1, "u_f", uf1)
+    x2 = np.asarray(x1 + dt * np.asarray(P.dynamics(x1, u1)).ravel())
+    assert abs(X.get_np(x2, "p")[2, 0]) < 1e-12 and abs(X.get_np(x2, "f")[2, 0]) < 1e-12
+    sol = Solution(w=np.zeros(0), lam_g=np.zeros(0), lam_x=np.zeros(0), X=np.array([chi, x1, x2]),
+                   U=np.array([u, u1]), success=True, status="test", iterations=0, solve_time_s=0.0,
+                   cost=0.0, constraint_violation=0.0)
+    residual = RecedingHorizonPlanner(P).check(sol).max_complementarity_residual
+    if discretization == "rate":
+        assert residual <= 1e-9, "the rate form admits the hop"
+    else:
+        assert residual > 0.5, f"{discretization}: the hop is reported"
+    assert RecedingHorizonPlanner(P).check(sol).max_contact_product == pytest.approx(phi1, rel=1e-9)
 
 
 def test_dcc_difference_keeps_the_product_below_dt_eps():
