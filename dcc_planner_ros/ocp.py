@@ -158,8 +158,8 @@ class DCCProblem:
         self.n = robot.n_joints
         self.prm = ComplementarityParameters.from_settings(settings.contact)
         self.normal_kind, self.planar_kind = settings.contact.normal, settings.contact.planar
-        # DCC (14) on the product's finite difference between knots, or on its rate at the
-        # interval's start (complementarity.DCC_DISCRETIZATIONS)
+        # DCC (14) on its rate at each interval's start (the default), on the product's finite
+        # difference between knots, or on its rate at both ends (complementarity.DCC_DISCRETIZATIONS)
         self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
         self.dcc_both_ends = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "both_ends"
         # indices of each foot's contact points, "left" and "right"
