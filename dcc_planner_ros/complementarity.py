@@ -120,6 +120,21 @@ def dcc_difference_residual(prm: ComplementarityParameters, phi, phi_next, dt: f
     return np.maximum(np.asarray(g, float).ravel() - ub, 0.0)
 
 
+def interval_normal_residual(kind: str, discretization: str, prm: ComplementarityParameters, dt: float,
+                             h, f_n, h_dot, f_n_dot, h_next, f_n_next) -> np.ndarray:
+    """How far each point violates its normal condition over one interval, as the whole-body problem
+    imposes it (STATE_AT_INTERVAL_END, DCC_DISCRETIZATIONS), numerically: ``h``, ``f_n`` at the
+    interval's start, ``h_next``, ``f_n_next`` at its end, ``h_dot``, ``f_n_dot`` under its control."""
+    if kind == "dcc" and discretization == "difference":
+        return dcc_difference_residual(prm, h * f_n, h_next * f_n_next, dt)
+    if STATE_AT_INTERVAL_END[kind]:
+        return normal_residual(kind, prm, h_next, f_n_next, h_dot, f_n_dot)
+    r = normal_residual(kind, prm, h, f_n, h_dot, f_n_dot)
+    if kind == "dcc" and discretization == "both_ends":     # and at the interval's end
+        r = np.maximum(r, normal_residual(kind, prm, h_next, f_n_next, h_dot, f_n_dot))
+    return r
+
+
 def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):
     """The normal complementarity constraint of one contact point, as (g, lower, upper).
 

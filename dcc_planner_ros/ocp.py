@@ -259,11 +259,8 @@ class DCCProblem:
         comp = []
         # the state the normal condition reads: the interval's start (DCC) or its end (classical,
         # hyperbolic), so that the last knot is constrained too (complementarity.STATE_AT_INTERVAL_END)
-        if STATE_AT_INTERVAL_END[self.normal_kind]:
-            p_n, f_n_state = X.get(x_next, "p"), X.get(x_next, "f")
-        else:
-            p_n, f_n_state = p, f
         p_end, f_end = X.get(x_next, "p"), X.get(x_next, "f")
+        p_n, f_n_state = (p_end, f_end) if STATE_AT_INTERVAL_END[self.normal_kind] else (p, f)
         for i in range(self.nc):
             if self.dcc_difference:                                                        # (14), between knots
                 g, _, ub = dcc_difference(prm_relaxed, contact_product(FLAT, p[:, i], f[:, i]),

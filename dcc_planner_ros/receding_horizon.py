@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .complementarity import STATE_AT_INTERVAL_END, ComplementarityParameters, dcc_difference_residual, normal_residual
+from .complementarity import ComplementarityParameters, interval_normal_residual
 from .ocp import DCCProblem, References, Solution
 from .robot_model import rotation_from_quat
 
@@ -278,26 +278,18 @@ class RecedingHorizonPlanner:
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
         comp = slip = 0.0
+        # h n^T f at the knots after the first (the measured one)
         product = max(float(np.max(X.get_np(chi, "p")[2] * X.get_np(chi, "f")[2])) for chi in sol.X[1:])
-        at_end = STATE_AT_INTERVAL_END[self.settings.contact.normal]
+        contact = self.settings.contact
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
             p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
+            p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
             p_dot = np.asarray(P.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
             loaded = f[2] > 10.0
             if loaded.any():
                 slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
-            if at_end:           # the state the variant's condition reads (complementarity.py)
-                p, f = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-            if P.dcc_difference:   # (14) between the interval's knots
-                p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-                r = dcc_difference_residual(self.prm, p[2] * f[2], p1[2] * f1[2], P.dt)
-            else:
-                r = normal_residual(self.settings.contact.normal, self.prm, p[2], f[2], p_dot[2],
-                                    U.get_np(u, "u_f")[2])
-                if P.dcc_both_ends:   # and at its end, under the interval's control
-                    p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-                    r = np.maximum(r, normal_residual("dcc", self.prm, p1[2], f1[2], U.get_np(u, "u_p")[2],
-                                                      U.get_np(u, "u_f")[2]))
+            r = interval_normal_residual(contact.normal, contact.dcc_discretization, self.prm, P.dt, p[2], f[2],
+                                         p_dot[2], U.get_np(u, "u_f")[2], p1[2], f1[2])
             comp = max(comp, float(r.max()))
         return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0))

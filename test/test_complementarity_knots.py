@@ -123,12 +123,12 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     sol = Solution(w=np.zeros(0), lam_g=np.zeros(0), lam_x=np.zeros(0), X=np.array([chi, x1, x2]),
                    U=np.array([u, u1]), success=True, status="test", iterations=0, solve_time_s=0.0,
                    cost=0.0, constraint_violation=0.0)
-    residual = RecedingHorizonPlanner(P).check(sol).max_complementarity_residual
+    checked = RecedingHorizonPlanner(P).check(sol)
     if discretization == "rate":
-        assert residual <= 1e-9, "the rate form admits the hop"
+        assert checked.max_complementarity_residual <= 1e-9, "the rate form admits the hop"
     else:
-        assert residual > 0.5, f"{discretization}: the hop is reported"
-    assert RecedingHorizonPlanner(P).check(sol).max_contact_product == pytest.approx(phi1, rel=1e-9)
+        assert checked.max_complementarity_residual > 0.5, f"{discretization}: the hop is reported"
+    assert checked.max_contact_product == pytest.approx(phi1, rel=1e-9)
 
 
 def test_dcc_difference_keeps_the_product_below_dt_eps():

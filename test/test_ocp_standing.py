@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dcc_planner_ros.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
+from dcc_planner_ros.complementarity import ComplementarityParameters, interval_normal_residual
 from dcc_planner_ros.ocp import GRAVITY, DCCProblem, References
 from dcc_planner_ros.planner_state import standing_state
 
@@ -62,11 +62,10 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
         p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
         u_f = problem.U.get_np(u, "u_f")
         p_dot = np.asarray(problem.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
-        if problem.dcc_difference:    # (14) between the interval's knots
-            p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-            r = dcc_difference_residual(prm, p[2] * f[2], p1[2] * f1[2], problem.dt)
-        else:
-            r = normal_residual(icub_settings.contact.normal, prm, p[2], f[2], p_dot[2], u_f[2])
+        p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
+        c = icub_settings.contact
+        r = interval_normal_residual(c.normal, c.dcc_discretization, prm, problem.dt, p[2], f[2], p_dot[2], u_f[2],
+                                     p1[2], f1[2])
         assert r.max() <= icub_settings.solver.constraint_tolerance
     # standing costs almost nothing: the CoM barely moves
     com = np.array([X.get_np(chi, "com") for chi in sol.X])
