@@ -102,7 +102,27 @@ def cmd_walk(args) -> int:
     out = Path(args.out)
     print(f"walk: {settings.robot.name}, {settings.contact.normal}/{settings.contact.planar} complementarity, "
           f"goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); building the problem ...", flush=True)
-    summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True))
+    start, start_info = None, None
+    if args.from_log and not Path(args.from_log).is_file():
+        print(f"walk: --from-log {args.from_log}: no such file", file=sys.stderr)
+        return 2
+    if args.from_log:
+        from .ocp import DCCProblem
+        from .robot_model import RobotModel
+        from .walk import state_from_walk_log
+        problem = DCCProblem(RobotModel(settings.robot), settings)
+        try:
+            start, cycle = state_from_walk_log(problem, Path(args.from_log), args.from_cycle,
+                                               settings.node.contact_height)
+        except (OSError, ValueError) as exc:
+            print(f"walk: cannot start from {args.from_log}: {exc}", file=sys.stderr)
+            return 2
+        start_info = {"log": str(args.from_log), "cycle": cycle}
+        print(f"starting from cycle {cycle} of {args.from_log}", flush=True)
+    else:
+        problem = None
+    summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True),
+                          problem=problem, start=start, start_info=start_info)
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m, "
           f"yaw error {summary['final_yaw_error_rad']:.3f} rad after {summary['sim_time_s']:.1f} s, "
           f"{len(summary['touchdowns'])} touchdowns, {summary['failed_solves']} failed solves, "
@@ -225,7 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("walk", help="closed-loop receding-horizon walk without ROS",
                        description="The planner and a kinematic robot that follows its references, "
-                                   "from a standing start to a goal.")
+                                   "from a standing start, or from a state of an earlier walk's log, to a goal.")
     w.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
                    help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
     w.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
@@ -234,6 +254,11 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--planar", choices=["tanh", "relaxed"], help="planar complementarity variant")
     w.add_argument("--params", help="params file instead of config/<robot>.yaml")
     w.add_argument("--max-cycles", type=int, help="cycles before giving up (default: the params file's)")
+    w.add_argument("--from-log", metavar="MCAP",
+                   help="start from a state of an earlier walk's walk.mcap instead of standing "
+                        "(the planner starts cold from it)")
+    w.add_argument("--from-cycle", type=int, metavar="K",
+                   help="the cycle of --from-log to start from, counted from 0 (default: its last)")
     w.add_argument("--out", required=True, help="output folder for summary.json and walk.png")
     w.set_defaults(func=cmd_walk)
 

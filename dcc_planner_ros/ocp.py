@@ -66,6 +66,12 @@ class Layout:
         vec[self.slices[name]] = value.T.ravel() if cols > 1 else value.ravel()
 
 
+def shifted_plan(X: np.ndarray, U: np.ndarray, knots: int) -> tuple[np.ndarray, np.ndarray]:
+    """A plan's states (N+1, nx) and controls (N, nu) from knot `knots` on, the last ones held."""
+    return (np.concatenate([X[knots:], np.repeat(X[-1:], knots, axis=0)]),
+            np.concatenate([U[knots:], np.repeat(U[-1:], knots, axis=0)]))
+
+
 @dataclass
 class References:
     """What the tasks track in one solve (the NLP's parameters)."""
@@ -516,9 +522,7 @@ class DCCProblem:
 
     def shift(self, sol: Solution, knots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(w, lam_x, lam_g) of a solution shifted forward by `knots`, the tail held (warm start)."""
-        X, U = sol.X, sol.U
-        Xs = np.concatenate([X[knots:], np.repeat(X[-1:], knots, axis=0)])
-        Us = np.concatenate([U[knots:], np.repeat(U[-1:], knots, axis=0)])
+        Xs, Us = shifted_plan(sol.X, sol.U, knots)
         step = self.nx + self.nu
         lx = sol.lam_x
         lx_blocks = [lx[k * step:(k + 1) * step] for k in range(self.N)]

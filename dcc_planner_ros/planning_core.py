@@ -24,7 +24,7 @@ import numpy as np
 from msg_conversion.plan import PlanData
 from msg_conversion.state import BaseSample, JointSample
 
-from .ocp import DCCProblem
+from .ocp import DCCProblem, shifted_plan
 from .plan_output import plan_data, standing_plan
 from .planner_state import forces_at, state_from_estimate
 from .receding_horizon import Goal, RecedingHorizonPlanner
@@ -92,8 +92,7 @@ class PlanningCore:
         if self.last_plan is not None and self.failures < self.settings.node.max_consecutive_failures \
                 and knots < P.N:
             X, U, _ = self.last_plan
-            Xs = np.concatenate([X[knots:], np.repeat(X[-1:], knots, axis=0)])
-            Us = np.concatenate([U[knots:], np.repeat(U[-1:], knots, axis=0)])
+            Xs, Us = shifted_plan(X, U, knots)
             info["mode"] = "previous-plan"
             return CycleResult(plan_data(P, Xs, Us, stamp_ns, self.frame), info)
         self.planner.reset()

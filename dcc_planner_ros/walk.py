@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .ocp import DCCProblem, Solution
+from .ocp import DCCProblem, Solution, shifted_plan
 from .plan_output import foot_down, load_threshold
-from .planner_state import standing_state
+from .planner_state import standing_state, state_from_estimate
 from .receding_horizon import Goal, RecedingHorizonPlanner
 from .robot_model import RobotModel
 from .settings import Settings
@@ -137,7 +137,9 @@ class WalkLog:
         g.pose.orientation.z, g.pose.orientation.w = np.sin(goal.yaw / 2), np.cos(goal.yaw / 2)
         self.log.write("goal_pose", g, stamp_ns)
 
-    def cycle(self, chi: np.ndarray, sol: Solution, stamp_ns: int) -> None:
+    def cycle(self, chi: np.ndarray, X: np.ndarray, U: np.ndarray, stamp_ns: int, holding: bool = False) -> None:
+        """One cycle: the robot's state chi and the plan (states X, controls U) it follows from now, or,
+        `holding`, a failed plan it does not follow (the robot then holds its state, at rest)."""
         from msg_conversion.plan import plan_messages
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import JointState
@@ -146,11 +148,13 @@ class WalkLog:
         from .plan_output import plan_data
         from .planning_core import sole_placements
         P, ns = self.problem, self.settings.node
-        plan = plan_data(P, sol.X, sol.U, stamp_ns, ns.world_frame)
+        plan = plan_data(P, X, U, stamp_ns, ns.world_frame)
         js, odom = JointState(), Odometry()
-        fill_joint_state(js, plan.joint_names, P.X.get_np(chi, "s"), plan.joint_velocities[0], stamp_ns)
-        fill_odometry(odom, BaseSample(P.X.get_np(chi, "p_B"), plan.base_quaternions[0],
-                                       plan.base_linear_velocities[0], plan.base_angular_velocities[0],
+        # the pose is the robot's own; the velocities are those it executes now, the plan's first
+        still = 0.0 if holding else 1.0
+        fill_joint_state(js, plan.joint_names, P.X.get_np(chi, "s"), still * plan.joint_velocities[0], stamp_ns)
+        fill_odometry(odom, BaseSample(P.X.get_np(chi, "p_B"), P.X.get_np(chi, "rho"),
+                                       still * plan.base_linear_velocities[0], still * plan.base_angular_velocities[0],
                                        ns.world_frame, ns.base_frame, stamp_ns))
         self.log.write("joint_states", js, stamp_ns)
         self.log.write("odom", odom, stamp_ns)
@@ -161,9 +165,41 @@ class WalkLog:
         self.log.close()
 
 
+def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = None,
+                        contact_height: float = 2e-3) -> tuple[np.ndarray, int]:
+    """(chi, cycle): the robot's state at the start of a cycle (from 0; None: the last) of a walk's log.
+
+    As the node would estimate it from the same messages: joints and floating base from
+    joint_states and odom, so the contact points, CoM and centroidal momentum follow from the
+    kinematics (eqs. 44-46, h = CMM nu); the forces are those of the plan the robot follows from
+    there (contact_forces, knot 0).
+    """
+    from rosbags.highlevel import AnyReader
+
+    from msg_conversion.plan import forces_from_message
+    from msg_conversion.state import joint_state_to_joints, odometry_to_base
+    topics = ("joint_states", "odom", "dcc_planner/contact_forces")
+    got = {topic: [] for topic in topics}
+    with AnyReader([Path(path)]) as reader:
+        for con, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in topics]):
+            got[con.topic].append(reader.deserialize(raw, con.msgtype))
+    logged = min(len(msgs) for msgs in got.values())
+    cycle = logged - 1 if cycle is None else cycle
+    if not 0 <= cycle < logged:
+        raise ValueError(f"{path} logs {logged} walk cycles (0 to {logged - 1}); it has no cycle {cycle}")
+    joints = joint_state_to_joints(got["joint_states"][cycle], problem.robot.settings.joints)
+    base = odometry_to_base(got["odom"][cycle])
+    forces = forces_from_message(got["dcc_planner/contact_forces"][cycle])[0].T
+    chi = state_from_estimate(problem, base.position, base.quaternion, joints.positions, base.linear_velocity,
+                              base.angular_velocity, joints.velocities, forces, contact_height)
+    return chi, cycle
+
+
 def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
-             problem: DCCProblem | None = None, log: bool = True) -> tuple[dict, WalkRecord]:
-    """Walk from a standing start to the goal; returns summary.json's content and the record.
+             problem: DCCProblem | None = None, log: bool = True,
+             start: np.ndarray | None = None, start_info=None) -> tuple[dict, WalkRecord]:
+    """Walk to the goal from a standing start, or from the state `start`; returns summary.json's
+    content and the record. `start_info` says where `start` came from, for summary.json.
 
     With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``.
     """
@@ -172,7 +208,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         problem = DCCProblem(RobotModel(settings.robot), settings)
     startup_s = time.perf_counter() - t_start
     planner = RecedingHorizonPlanner(problem)
-    chi = standing_state(problem)
+    chi = standing_state(problem) if start is None else np.asarray(start, dtype=float).copy()
     robot = KinematicRobot(problem, chi)
     w = settings.walk
     advance = w.advance_knots
@@ -192,7 +228,16 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     for cycle in range(w.max_cycles):
         sol = planner.plan(chi, goal)
         if walk_log is not None:
-            walk_log.cycle(chi, sol if sol.success or committed is None else committed, t0_ns + int(round(t * 1e9)))
+            holding = False
+            if sol.success or committed is None:
+                X_now, U_now = sol.X, sol.U
+                # a failed solve with no converged plan to follow: the robot holds (zero velocities)
+                holding = not sol.success
+            else:
+                # a failed solve: the robot goes on with the last converged plan, from the knot it has
+                # reached (logged unshifted, the log's state and references lagged the robot by those knots)
+                X_now, U_now = shifted_plan(committed.X, committed.U, offset + advance)
+            walk_log.cycle(chi, X_now, U_now, t0_ns + int(round(t * 1e9)), holding=holding)
         if not sol.success:
             failed += 1
         failed_in_row = 0 if sol.success else failed_in_row + 1
@@ -252,6 +297,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "converged_plans": plan_check_maxima([c for c, ok in zip(rec.checks, rec.success) if ok]),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
+        "start": "standing" if start is None else (start_info or "given"),
     }
     if walk_log is not None:
         walk_log.close()

@@ -25,3 +25,9 @@ def test_unknown_robot_is_one_line_nonzero():
     out = run("model-check", "--robot", "r2d2")
     assert out.returncode == 2
     assert "r2d2" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_walk_from_a_missing_log_is_one_line_nonzero(tmp_path):
+    out = run("walk", "--goal", "0", "0.3", "0", "--from-log", str(tmp_path / "none.mcap"), "--out", str(tmp_path))
+    assert out.returncode == 2
+    assert "none.mcap" in out.stderr and len(out.stderr.strip().splitlines()) == 1

@@ -8,7 +8,7 @@ import pytest
 from dcc_planner_ros.ocp import DCCProblem
 from dcc_planner_ros.planner_state import standing_state
 from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
-from dcc_planner_ros.walk import KinematicRobot, foot_contact, run_walk, touchdowns
+from dcc_planner_ros.walk import KinematicRobot, foot_contact, run_walk, state_from_walk_log, touchdowns
 
 
 @pytest.fixture(scope="module")
@@ -121,6 +121,17 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     assert np.allclose(js[1].position, problem.X.get_np(rec.states[1], "s"))
     with open(log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == sum(counts.values())
+    # the state read back from the log, as the node would estimate it from those messages, is the
+    # walk's own: the robot held its standing state (both cold solves stopped at 40 iterations), so
+    # its logged velocities are zero and h = CMM nu = 0 (eq. 46), and its forces carry the weight
+    assert not any(rec.success)
+    chi1, cycle = state_from_walk_log(problem, log, None)
+    assert cycle == 1
+    for name in ("p_B", "rho", "s", "p", "com", "h", "f"):
+        assert np.allclose(problem.X.get_np(chi1, name), problem.X.get_np(rec.states[1], name), atol=1e-9), name
+    assert problem.X.get_np(chi1, "f")[2].sum() == pytest.approx(problem.robot.mass * 9.81, rel=1e-6)
+    with pytest.raises(ValueError, match="no cycle 2"):
+        state_from_walk_log(problem, log, 2)
 
 
 def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
