@@ -227,17 +227,20 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         walk_log.goal(goal, t0_ns)
     for cycle in range(w.max_cycles):
         sol = planner.plan(chi, goal)
+        # the plan the robot follows from now: this one, or after a failed solve the last converged
+        # one from the knot it has reached, while that plan lasts; else none, and the robot holds
+        if sol.success:
+            committed, offset = sol, 0
+        elif committed is not None:
+            offset += advance
+            if offset + advance > problem.N:
+                committed = None
         if walk_log is not None:
-            holding = False
-            if sol.success or committed is None:
-                X_now, U_now = sol.X, sol.U
-                # a failed solve with no converged plan to follow: the robot holds (zero velocities)
-                holding = not sol.success
+            if committed is None:      # holding: the failed plan is logged, with the robot at rest
+                walk_log.cycle(chi, sol.X, sol.U, t0_ns + int(round(t * 1e9)), holding=True)
             else:
-                # a failed solve: the robot goes on with the last converged plan, from the knot it has
-                # reached (logged unshifted, the log's state and references lagged the robot by those knots)
-                X_now, U_now = shifted_plan(committed.X, committed.U, offset + advance)
-            walk_log.cycle(chi, X_now, U_now, t0_ns + int(round(t * 1e9)), holding=holding)
+                # (logged unshifted before session 7, the state's velocities lagged the robot)
+                walk_log.cycle(chi, *shifted_plan(committed.X, committed.U, offset), t0_ns + int(round(t * 1e9)))
         if not sol.success:
             failed += 1
         failed_in_row = 0 if sol.success else failed_in_row + 1
@@ -249,15 +252,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.checks.append(check)
         rec.success.append(sol.success)
         rec.plans.append(sol.X)
-        if sol.success:
-            committed, offset = sol, 0
-        elif committed is not None:
-            offset += advance            # keep following the last good plan, shifted by the time elapsed
-        if committed is None or offset + advance > problem.N:
-            committed = None             # no converged plan to follow: the robot holds its state
-            chi = robot.chi
-        else:
-            chi = robot.follow(committed, advance, start=offset)
+        chi = robot.chi if committed is None else robot.follow(committed, advance, start=offset)
         t += advance * problem.dt
         dist, yaw_err = planner.goal_errors(chi, goal)
         rec.t.append(t)

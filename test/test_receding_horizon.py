@@ -134,6 +134,26 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
         state_from_walk_log(problem, log, 2)
 
 
+def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, icub_settings, tmp_path):
+    """The cold plan converges; the next two solves are stopped by a 0.01 s budget, so the robot goes
+    on with the cold plan. The log's state is the robot's, read back as the node would read it."""
+    settings = icub_settings.replace(**{"walk.max_cycles": 3, "solver.warm_max_cpu_time": 0.01,
+                                        "solver.recovery": "none"})
+    problem = DCCProblem(problem.robot, settings, problem.sym)
+    _, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None, problem=problem)
+    assert rec.success == [True, False, False]
+    X = problem.X
+    for k in (1, 2):
+        chi, _ = state_from_walk_log(problem, tmp_path / "walk.mcap", k)
+        for name in ("p_B", "rho", "s"):
+            assert np.allclose(X.get_np(chi, name), X.get_np(rec.states[k], name), atol=1e-9), (k, name)
+        # the logged velocities are those the robot executes from there: their angular momentum
+        # CMM nu is the robot's, to the solver's tolerance on (46) in the plan it follows (it was
+        # the plan's first knot's, 2k knots behind, before session 7)
+        assert np.allclose(X.get_np(chi, "h")[3:6], X.get_np(rec.states[k], "h")[3:6], atol=1e-3), \
+            (k, X.get_np(chi, "h")[3:6], X.get_np(rec.states[k], "h")[3:6])
+
+
 def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
     """Every solve stopped after one iteration fails: the walk stops after walk.max_failed_cycles."""
     settings = icub_settings.replace(**{"walk.max_cycles": 6, "walk.max_failed_cycles": 2,
