@@ -87,7 +87,7 @@ def cmd_toy(args) -> int:
 def cmd_walk(args) -> int:
     from .receding_horizon import Goal
     from .settings import load_robot_settings
-    from .walk import run_walk
+    from .walk import WalkLogError, run_walk
 
     settings = load_robot_settings(args.robot, args.params)
     changes = {}
@@ -99,30 +99,19 @@ def cmd_walk(args) -> int:
         changes["walk.max_cycles"] = args.max_cycles
     if changes:
         settings = settings.replace(**changes)
-    out = Path(args.out)
-    print(f"walk: {settings.robot.name}, {settings.contact.normal}/{settings.contact.planar} complementarity, "
-          f"goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); building the problem ...", flush=True)
-    start, start_info = None, None
     if args.from_log and not Path(args.from_log).is_file():
         print(f"walk: --from-log {args.from_log}: no such file", file=sys.stderr)
         return 2
-    if args.from_log:
-        from .ocp import DCCProblem
-        from .robot_model import RobotModel
-        from .walk import state_from_walk_log
-        problem = DCCProblem(RobotModel(settings.robot), settings)
-        try:
-            start, cycle = state_from_walk_log(problem, Path(args.from_log), args.from_cycle,
-                                               settings.node.contact_height)
-        except (OSError, ValueError) as exc:
-            print(f"walk: cannot start from {args.from_log}: {exc}", file=sys.stderr)
-            return 2
-        start_info = {"log": str(args.from_log), "cycle": cycle}
-        print(f"starting from cycle {cycle} of {args.from_log}", flush=True)
-    else:
-        problem = None
-    summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True),
-                          problem=problem, start=start, start_info=start_info)
+    out = Path(args.out)
+    print(f"walk: {settings.robot.name}, {settings.contact.normal}/{settings.contact.planar} complementarity, "
+          f"goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); building the problem ...", flush=True)
+    start_log = (Path(args.from_log), args.from_cycle) if args.from_log else None
+    try:
+        summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True),
+                              start_log=start_log)
+    except WalkLogError as exc:
+        print(f"walk: cannot start from --from-log: {exc}", file=sys.stderr)
+        return 2
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m, "
           f"yaw error {summary['final_yaw_error_rad']:.3f} rad after {summary['sim_time_s']:.1f} s, "
           f"{len(summary['touchdowns'])} touchdowns, {summary['failed_solves']} failed solves, "

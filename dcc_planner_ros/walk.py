@@ -165,6 +165,10 @@ class WalkLog:
         self.log.close()
 
 
+class WalkLogError(ValueError):
+    """A walk's log that cannot give the state asked of it; the message says why."""
+
+
 def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = None,
                         contact_height: float = 2e-3) -> tuple[np.ndarray, int]:
     """(chi, cycle): the robot's state at the start of a cycle (from 0; None: the last) of a walk's log.
@@ -172,23 +176,29 @@ def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = Non
     As the node would estimate it from the same messages: joints and floating base from
     joint_states and odom, so the contact points, CoM and centroidal momentum follow from the
     kinematics (eqs. 44-46, h = CMM nu); the forces are those of the plan the robot follows from
-    there (contact_forces, knot 0).
+    there (contact_forces, knot 0). Raises WalkLogError for an unreadable log or a cycle it lacks.
     """
-    from rosbags.highlevel import AnyReader
+    from rosbags.highlevel import AnyReader, AnyReaderError
 
     from msg_conversion.plan import forces_from_message
-    from msg_conversion.state import joint_state_to_joints, odometry_to_base
+    from msg_conversion.state import InputError, joint_state_to_joints, odometry_to_base
     topics = ("joint_states", "odom", "dcc_planner/contact_forces")
     got = {topic: [] for topic in topics}
-    with AnyReader([Path(path)]) as reader:
-        for con, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in topics]):
-            got[con.topic].append(reader.deserialize(raw, con.msgtype))
+    try:
+        with AnyReader([Path(path)]) as reader:
+            for con, _, raw in reader.messages(connections=[c for c in reader.connections if c.topic in topics]):
+                got[con.topic].append(reader.deserialize(raw, con.msgtype))
+    except (AnyReaderError, OSError) as exc:
+        raise WalkLogError(f"{path} cannot be read: {exc}") from None
     logged = min(len(msgs) for msgs in got.values())
     cycle = logged - 1 if cycle is None else cycle
     if not 0 <= cycle < logged:
-        raise ValueError(f"{path} logs {logged} walk cycles (0 to {logged - 1}); it has no cycle {cycle}")
-    joints = joint_state_to_joints(got["joint_states"][cycle], problem.robot.settings.joints)
-    base = odometry_to_base(got["odom"][cycle])
+        raise WalkLogError(f"{path} logs {logged} walk cycles (0 to {logged - 1}); it has no cycle {cycle}")
+    try:
+        joints = joint_state_to_joints(got["joint_states"][cycle], problem.robot.settings.joints)
+        base = odometry_to_base(got["odom"][cycle])
+    except InputError as exc:
+        raise WalkLogError(f"{path}, cycle {cycle}: {exc}") from None
     forces = forces_from_message(got["dcc_planner/contact_forces"][cycle])[0].T
     chi = state_from_estimate(problem, base.position, base.quaternion, joints.positions, base.linear_velocity,
                               base.angular_velocity, joints.velocities, forces, contact_height)
@@ -197,9 +207,10 @@ def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = Non
 
 def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
              problem: DCCProblem | None = None, log: bool = True,
-             start: np.ndarray | None = None, start_info=None) -> tuple[dict, WalkRecord]:
-    """Walk to the goal from a standing start, or from the state `start`; returns summary.json's
-    content and the record. `start_info` says where `start` came from, for summary.json.
+             start_log: tuple[Path, int | None] | None = None) -> tuple[dict, WalkRecord]:
+    """Walk to the goal from a standing start, or from the state at a cycle of an earlier walk's
+    log, `start_log` = (walk.mcap, cycle or None for its last); returns summary.json's content and
+    the record. A log that cannot give that state raises WalkLogError before any solve.
 
     With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``.
     """
@@ -208,7 +219,13 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         problem = DCCProblem(RobotModel(settings.robot), settings)
     startup_s = time.perf_counter() - t_start
     planner = RecedingHorizonPlanner(problem)
-    chi = standing_state(problem) if start is None else np.asarray(start, dtype=float).copy()
+    start = "standing"
+    if start_log is None:
+        chi = standing_state(problem)
+    else:
+        chi, cycle = state_from_walk_log(problem, start_log[0], start_log[1], settings.node.contact_height)
+        start = {"log": str(start_log[0]), "cycle": cycle}
+        progress(f"starting from cycle {cycle} of {start_log[0]}")
     robot = KinematicRobot(problem, chi)
     w = settings.walk
     advance = w.advance_knots
@@ -292,7 +309,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "converged_plans": plan_check_maxima([c for c, ok in zip(rec.checks, rec.success) if ok]),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
-        "start": "standing" if start is None else (start_info or "given"),
+        "start": start,
     }
     if walk_log is not None:
         walk_log.close()

@@ -8,7 +8,7 @@ import pytest
 from dcc_planner_ros.ocp import DCCProblem
 from dcc_planner_ros.planner_state import standing_state
 from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
-from dcc_planner_ros.walk import KinematicRobot, foot_contact, run_walk, state_from_walk_log, touchdowns
+from dcc_planner_ros.walk import KinematicRobot, foot_contact, WalkLogError, run_walk, state_from_walk_log, touchdowns
 
 
 @pytest.fixture(scope="module")
@@ -130,8 +130,16 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     for name in ("p_B", "rho", "s", "p", "com", "h", "f"):
         assert np.allclose(problem.X.get_np(chi1, name), problem.X.get_np(rec.states[1], name), atol=1e-9), name
     assert problem.X.get_np(chi1, "f")[2].sum() == pytest.approx(problem.robot.mass * 9.81, rel=1e-6)
-    with pytest.raises(ValueError, match="no cycle 2"):
+    with pytest.raises(WalkLogError, match="no cycle 2"):
         state_from_walk_log(problem, log, 2)
+
+
+def test_an_unreadable_walk_log_is_named(problem, tmp_path):
+    """A file that is no MCAP (a killed writer's, before recover) is a WalkLogError naming the file."""
+    bad = tmp_path / "cut.mcap"
+    bad.write_bytes(b"\x89MCAP0\r\n" + b"\0" * 64)
+    with pytest.raises(WalkLogError, match="cut.mcap cannot be read"):
+        state_from_walk_log(problem, bad, 0)
 
 
 def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, icub_settings, tmp_path):
