@@ -152,6 +152,12 @@ dcc_planner:
       warm_start_push: 1.0e-06
       # Ipopt mu_init of warm-started solves
       warm_start_mu: 0.0001
+      # the warm start's new tail knots: held (the last knot and control repeated, which breaks the dynamics there) or feasible (re-solved from the old last knot over those intervals) (hold | feasible)
+      shift: feasible
+      # intervals of each of the feasible shift's tail solves (a longer shift solves several in turn; one interval at a time did worse, measured)
+      tail_knots: 2
+      # Ipopt max_iter of the feasible shift's tail solve
+      tail_max_iterations: 100
       # initial guess of the first (cold) solve: the standing state at every knot with one foot's forces moved to the other, which breaks the left/right symmetry (no footstep position or timing is in it) (standing | unload-left | unload-right)
       first_guess: unload-left
       # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1

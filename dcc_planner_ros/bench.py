@@ -122,6 +122,7 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
 PLANNER_CASES = {
     # name: settings changes against the robot's params file
     "exact Hessian (structured, compiled)": {"solver.hessian": "exact"},
+    "exact Hessian, held shift (the last knot repeated)": {"solver.hessian": "exact", "solver.shift": "hold"},
     "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
     "limited-memory Hessian (structured, compiled)": {"solver.hessian": "limited-memory"},
     "exact Hessian, 10 knots of 0.2 s": {"horizon.knots": 10, "horizon.dt": 0.2, "walk.advance_knots": 1},
@@ -282,7 +283,8 @@ def format_table(result: dict) -> str:
                          f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "
                          f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "
                          f"it {c['iterations_median']:.0f}  RTF {c['real_time_factor']:.1f}  "
-                         f"{c['time_per_iteration_ms']:.0f} ms/it ({100 * c['function_time_share']:.0f} % in functions)  "
+                         f"{c['time_per_iteration_ms']:.0f} ms/it ({100 * c['function_time_share']:.0f} % in functions, "
+                         f"{100 * c['inertia_correction_share']:.0f} % corrected)  shift {c['shift_time_s_median']:.2f} s  "
                          f"failed {c['failed_solves']}/{c['cycles']}")
         if "time_per_eval_us" in c:
             ins = f"{c['instructions']:>7d} instr" if c.get("instructions") else " " * 13

@@ -189,6 +189,9 @@ class DCCProblem:
         self.X, self.U = X, U
         self.nx, self.nu = X.size, U.size
 
+        self._tail: DCCProblem | None = None     # tail_problem
+        self.last_shift: dict = {}                 # what the last feasible_tail cost
+        self._shift_memo = None
         self._build_functions()
         self._build_nlp()
         self.build_time_s = time.perf_counter() - t_build
@@ -520,9 +523,26 @@ class DCCProblem:
         U = np.array([w[k * step + self.nx:(k + 1) * step] for k in range(self.N)])
         return X, U
 
-    def shift(self, sol: Solution, knots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(w, lam_x, lam_g) of a solution shifted forward by `knots`, the tail held (warm start)."""
+    def shift(self, sol: Solution, knots: int, refs: References | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(w, lam_x, lam_g) of a solution shifted forward by `knots` (warm start).
+
+        The knots past the old horizon's end are new. Held (the last knot and control repeated),
+        they break the dynamics, the momentum equality (46) and the DCC rows of those intervals: the
+        force-rate rows alone are off by dt u_f. With ``solver.shift: feasible`` and the cycle's
+        references `refs`, they are re-solved instead (:meth:`feasible_tail`), so that the warm start
+        is feasible wherever the old last knot allows it. The multipliers are shifted and held
+        either way (the tail's own ones gave Ipopt steps it could not compute, measured).
+        """
         Xs, Us = shifted_plan(sol.X, sol.U, knots)
+        if refs is not None and self.settings.solver.shift == "feasible" and 0 < knots < self.N:
+            key = (knots, refs.vector().tobytes())
+            memo = self._shift_memo
+            if memo is None or memo[0] is not sol or memo[1] != key:     # a retry re-uses it
+                self._shift_memo = memo = (sol, key, self.feasible_tail(sol, knots, refs))
+            else:
+                self.last_shift = {}
+            Xs[self.N - knots:], Us[self.N - knots:] = memo[2]
         step = self.nx + self.nu
         lx = sol.lam_x
         lx_blocks = [lx[k * step:(k + 1) * step] for k in range(self.N)]
@@ -533,6 +553,54 @@ class DCCProblem:
         lam_g = np.concatenate([lg[knots:], np.repeat(lg[-1:], knots, axis=0)]).ravel()
         return self.pack(Xs, Us), lam_x, lam_g
 
+    def tail_problem(self) -> "DCCProblem":
+        """The same problem over ``solver.tail_knots`` intervals (built once; its code is cached on disk)."""
+        if self._tail is None:
+            s = self.settings.solver
+            settings = self.settings.replace(**{"horizon.knots": s.tail_knots, "solver.shift": "hold",
+                                                "solver.max_iterations": s.tail_max_iterations})
+            self._tail = DCCProblem(self.robot, settings, self.sym)
+        return self._tail
+
+    def feasible_tail(self, sol: Solution, knots: int, refs: References) -> tuple[np.ndarray, np.ndarray]:
+        """States (knots+1, nx) and controls (knots, nu) after a plan's last knot, solved with the same
+        constraints and costs, in pieces of ``solver.tail_knots`` intervals (one compiled problem for
+        every shift), each from the last knot before it; a piece is held where its solve does worse.
+
+        What it cost goes to ``last_shift`` (``shift_time_s``, ``shift_iterations``, ``shift_held``:
+        the pieces held), and from there to the cycle's ``extra``.
+        """
+        T = self.tail_problem()
+        T.abort = self.abort
+        tail_refs = References(**{**refs.__dict__, "relaxation": 1.0})
+        X, U = [sol.X[-1]], []
+        spent_s, spent_it, held_count, worst = 0.0, 0, 0, 0.0
+        while len(U) < knots:
+            Xg, Ug = np.repeat(X[-1][None, :], T.N + 1, axis=0), np.repeat(sol.U[-1:], T.N, axis=0)
+            held = Solution(w=T.pack(Xg, Ug), lam_g=np.tile(sol.lam_g[-self.n_g_block:], T.N),
+                            lam_x=np.zeros(T.n_w), X=Xg, U=Ug, success=False, status="held", iterations=0,
+                            solve_time_s=0.0, cost=0.0, constraint_violation=T.violation(Xg, Ug, tail_refs))
+            tail = T.solve(X[-1], tail_refs, guess=held, warm=True, budget=True)
+            spent_s, spent_it = spent_s + tail.solve_time_s, spent_it + tail.iterations
+            ok = bool(np.all(np.isfinite(tail.w)) and tail.constraint_violation < held.constraint_violation)
+            best = tail if ok else held
+            held_count += not ok
+            worst = max(worst, best.constraint_violation)
+            X += list(best.X[1:])
+            U += list(best.U)
+        self.last_shift = {"shift_time_s": spent_s, "shift_iterations": spent_it, "shift_held": held_count,
+                           "shift_violation": worst}
+        return np.array(X[:knots + 1]), np.array(U[:knots])
+
+    def violation(self, X: np.ndarray, U: np.ndarray, refs: References) -> float:
+        """The largest constraint violation of a plan (states (N+1, nx), controls (N, nu))."""
+        p = refs.vector()
+        worst = 0.0
+        for k in range(self.N):
+            g = np.asarray(self.interval(X[k], U[k], X[k + 1], p, self.frame_weights[k])[0]).ravel()
+            worst = max(worst, float(np.max(self.g_block_lb - g)), float(np.max(g - self.g_block_ub)))
+        return max(worst, 0.0)
+
     # ------------------------------------------------------------------ solving
     def solve_arguments(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
                         shift_knots: int = 0) -> dict:
@@ -541,7 +609,8 @@ class DCCProblem:
         lbx, ubx = self.bounds(chi0)
         args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
         if guess is not None:
-            w0, lam_x, lam_g = self.shift(guess, shift_knots) if shift_knots else (guess.w, guess.lam_x, guess.lam_g)
+            w0, lam_x, lam_g = (self.shift(guess, shift_knots, refs) if shift_knots
+                                else (guess.w, guess.lam_x, guess.lam_g))
             w0 = w0.copy()
             w0[:self.nx] = chi0
             args.update(x0=w0, lam_x0=lam_x, lam_g0=lam_g)
@@ -559,11 +628,13 @@ class DCCProblem:
         with small pushes and barrier; without, it starts from the guess's primal only, as cold.
         Warm solves, and cold ones with ``budget``, stop at ``solver.warm_max_cpu_time``.
         """
+        self.last_shift = {}
         args = self.solve_arguments(chi0, refs, guess, shift_knots)
+        shift = self.last_shift      # the feasible tail's solve, part of the cycle's time
         solver = self.nlp_solver(warm and guess is not None, budget)
         t0 = time.perf_counter()
         res = solver(**args)
-        dt = time.perf_counter() - t0
+        dt = time.perf_counter() - t0 + shift.get("shift_time_s", 0.0)
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
@@ -575,4 +646,9 @@ class DCCProblem:
                         solve_time_s=dt, cost=float(res["f"]), constraint_violation=viol,
                         # the compiled functions' share of the solve; the rest is Ipopt, mostly MUMPS
                         extra={"function_time_s": float(sum(v for k, v in stats.items()
-                                                            if k.startswith("t_wall_nlp_")))})
+                                                            if k.startswith("t_wall_nlp_"))),
+                               # iterations whose KKT matrix had the wrong inertia: factorised again
+                               # with a Hessian perturbation (the rank-deficient contact rows)
+                               "inertia_corrections": int(sum(r > 0 for r in stats.get("iterations", {})
+                                                              .get("regularization_size", []))),
+                               **shift})

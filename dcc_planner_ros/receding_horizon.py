@@ -240,7 +240,7 @@ class RecedingHorizonPlanner:
             sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
             attempts.append(sol.status)
             if not sol.success and sol.status != "User_Requested_Stop":
-                w0 = self.problem.shift(self.previous, shift)[0]
+                w0 = self.problem.shift(self.previous, shift, refs)[0]   # the same (feasible) shift
                 X0, U0 = self.problem.unpack(w0)
                 shifted = Solution(w=w0, lam_g=np.zeros_like(self.previous.lam_g),
                                    lam_x=np.zeros_like(self.previous.lam_x), X=X0, U=U0, success=False,

@@ -94,7 +94,7 @@ class RobotSettings:
 class HorizonSettings:
     """The receding horizon's discretisation."""
 
-    knots: int = param(20, "number of control intervals N in the horizon", lo=2, hi=200)
+    knots: int = param(20, "number of control intervals N in the horizon", lo=1, hi=200)
     dt: float = param(0.1, "duration of one interval", unit="s", lo=0.001, hi=1.0)
 
 
@@ -236,6 +236,12 @@ class SolverSettings:
     warm_start_push: float = param(1e-6, "Ipopt warm_start_bound_push and mult/slack pushes (the "
                                    "authors' 1e-2 took 2-3x the iterations here)", lo=1e-12, hi=1.0)
     warm_start_mu: float = param(1e-4, "Ipopt mu_init of warm-started solves", lo=1e-12, hi=10.0)
+    shift: str = param("feasible", "the warm start's new tail knots: held (the last knot and control "
+                       "repeated, which breaks the dynamics there) or feasible (re-solved from the old last "
+                       "knot over those intervals)", choices=("hold", "feasible"))
+    tail_knots: int = param(2, "intervals of each of the feasible shift's tail solves (a longer shift "
+                            "solves several in turn; one interval at a time did worse, measured)", lo=1, hi=50)
+    tail_max_iterations: int = param(100, "Ipopt max_iter of the feasible shift's tail solve", lo=1, hi=10000)
     first_guess: str = param("unload-left", "initial guess of the first (cold) solve: the standing state "
                              "at every knot with one foot's forces moved to the other, which breaks the "
                              "left/right symmetry (no footstep position or timing is in it)",

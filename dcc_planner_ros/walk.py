@@ -56,10 +56,16 @@ def iteration_costs(rec, first: int = 0) -> dict:
     median share of the solve spent in the compiled functions (the rest is Ipopt itself, mostly the
     sparse factorisation)."""
     times, its, funcs = rec.solve_time_s[first:], rec.iterations[first:], rec.function_time_s[first:]
+    corrections, shifts = rec.inertia_corrections[first:], rec.shift_time_s[first:]
     return {"time_per_iteration_ms": float(np.median([1e3 * t / max(i, 1) for t, i in zip(times, its)]
                                                      or [np.nan])),
             "function_time_share": float(np.nanmedian([f / t for f, t in zip(funcs, times) if t > 0]
-                                                      or [np.nan]))}
+                                                      or [np.nan])),
+            # the share of iterations that factorised the KKT matrix again (inertia correction)
+            "inertia_correction_share": float(np.nanmedian([c / i for c, i in zip(corrections, its) if i > 0]
+                                                           or [np.nan])),
+            # the feasible shift's tail solve, part of each warm cycle's solve time
+            "shift_time_s_median": float(np.median(shifts or [0.0]))}
 
 
 @dataclass
@@ -70,6 +76,8 @@ class WalkRecord:
     states: list = field(default_factory=list)
     solve_time_s: list = field(default_factory=list)
     function_time_s: list = field(default_factory=list)   # of the last attempt of each cycle
+    inertia_corrections: list = field(default_factory=list)  # of the last attempt of each cycle
+    shift_time_s: list = field(default_factory=list)      # the feasible shift's tail solve
     iterations: list = field(default_factory=list)
     status: list = field(default_factory=list)
     distance: list = field(default_factory=list)
@@ -264,6 +272,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         check = planner.check(sol)
         rec.solve_time_s.append(sol.solve_time_s)
         rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
+        rec.inertia_corrections.append(sol.extra.get("inertia_corrections", 0))
+        rec.shift_time_s.append(sol.extra.get("shift_time_s", 0.0))
         rec.iterations.append(sol.iterations)
         rec.status.append(sol.status)
         rec.checks.append(check)
@@ -276,7 +286,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.states.append(chi)
         rec.distance.append(dist)
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
-                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad")
+                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad"
+                 + (f"  tail {sol.extra['shift_iterations']} it"
+                    + (f" ({sol.extra['shift_held']} held)" if sol.extra['shift_held'] else "")
+                    if "shift_iterations" in sol.extra else ""))
         if failed_in_row >= w.max_failed_cycles:
             progress(f"giving up: {failed_in_row} failed cycles in a row")
             break

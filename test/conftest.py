@@ -23,3 +23,24 @@ def icub(icub_settings):
 def icub_symbolic(icub):
     from dcc_planner_ros.symbolic_model import SymbolicModel
     return SymbolicModel(icub)
+
+
+@pytest.fixture(scope="session")
+def standing_references(icub):
+    """References that keep the robot standing where it is at chi0, or move its CoM at `com_velocity`."""
+    import numpy as np
+
+    from dcc_planner_ros.ocp import References
+
+    def make(problem, chi0, com_velocity=(0.0, 0.0, 0.0)):
+        R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
+        return References(centroid_target=problem.X.get_np(chi0, "p")[:2].mean(axis=1), foot_yaw=0.0,
+                          com_velocity=np.asarray(com_velocity, dtype=float), travel_yaw=0.0, frame_rotation=R)
+    return make
+
+
+@pytest.fixture(scope="session")
+def icub_problem(icub, icub_settings, icub_symbolic):
+    """The default iCub problem, built once (its compiled code is cached on disk)."""
+    from dcc_planner_ros.ocp import DCCProblem
+    return DCCProblem(icub, icub_settings, icub_symbolic)

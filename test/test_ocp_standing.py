@@ -9,18 +9,14 @@ from dcc_planner_ros.planner_state import standing_state
 
 
 @pytest.fixture(scope="module")
-def problem(icub, icub_settings, icub_symbolic):
-    return DCCProblem(icub, icub_settings, icub_symbolic)
+def problem(icub_problem):
+    return icub_problem
 
 
 @pytest.fixture(scope="module")
-def standing(problem, icub):
+def standing(problem, standing_references):
     chi0 = standing_state(problem)
-    q = icub.standing_configuration()
-    R = icub.frame_placement(q, icub.settings.orientation_frame).rotation
-    refs = References(centroid_target=problem.X.get_np(chi0, "p")[:2].mean(axis=1), foot_yaw=0.0,
-                      com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=R)
-    return chi0, problem.solve(chi0, refs)
+    return chi0, problem.solve(chi0, standing_references(problem, chi0))
 
 
 def test_standing_start_forces_balance_gravity(problem, standing, icub):

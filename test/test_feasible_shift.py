@@ -1,0 +1,72 @@
+"""The warm start's feasible shift: the knots past the old horizon's end re-solved, not held.
+
+A plan that moves (here the CoM asked sideways, so the forces shift between the feet) ends with
+non-zero force rates; held, the new tail breaks the dynamics there by dt u_f. Re-solved from the
+old last knot, the shifted plan meets every constraint of the problem and the walk's own checks.
+"""
+
+import numpy as np
+import pytest
+
+from dcc_planner_ros.planner_state import standing_state
+from dcc_planner_ros.receding_horizon import RecedingHorizonPlanner
+
+
+@pytest.fixture(scope="module")
+def swaying(icub_problem, standing_references):
+    """(problem, a converged plan from standing with the CoM asked to the left at 5 cm/s, its references)."""
+    chi0 = standing_state(icub_problem)
+    refs = standing_references(icub_problem, chi0, com_velocity=(0.0, 0.05, 0.0))
+    sol = icub_problem.solve(chi0, refs)
+    assert sol.success, sol.status
+    return icub_problem, sol, refs
+
+
+def test_the_held_tail_breaks_the_dynamics(swaying):
+    problem, sol, refs = swaying
+    X, U = problem.unpack(problem.shift(sol, 2)[0])
+    # the plan ends with the forces still changing: held, the tail's force-rate rows are off by dt u_f
+    u_f = problem.U.get_np(sol.U[-1], "u_f")
+    assert np.abs(u_f).max() > 1.0
+    assert problem.violation(X, U, refs) >= 0.99 * problem.dt * np.abs(u_f).max()
+
+
+@pytest.mark.parametrize("knots", [1, 2, 3])   # 3: two tail pieces of solver.tail_knots
+def test_the_feasible_shift_meets_every_constraint_and_check(swaying, icub_settings, knots):
+    problem, sol, refs = swaying
+    w, lam_x, lam_g = problem.shift(sol, knots, refs)
+    X, U = problem.unpack(w)
+    tol = icub_settings.solver.constraint_tolerance
+    assert problem.last_shift["shift_held"] == 0      # every tail interval solved, none held
+    # the knots kept are the plan's own, from `knots` on
+    assert np.array_equal(X[:problem.N + 1 - knots], sol.X[knots:])
+    assert np.array_equal(U[:problem.N - knots], sol.U[knots:])
+    # every row of the problem holds on the shifted plan: dynamics (37)-(43), (44)-(47), (48)-(56), DCC (14)
+    assert problem.violation(X, U, refs) <= tol
+    # and the walk's independent checks, with numeric Pinocchio, at every knot
+    planner = RecedingHorizonPlanner(problem)
+    shifted = type(sol)(w=w, lam_g=lam_g, lam_x=lam_x, X=X, U=U, success=True, status="shifted",
+                        iterations=0, solve_time_s=0.0, cost=0.0, constraint_violation=0.0)
+    check = planner.check(shifted)
+    assert check.max_complementarity_residual <= tol
+    assert check.max_com_consistency_error <= 1e-4
+    assert check.max_contact_point_error <= 1e-4
+    assert check.max_friction_violation <= 1e-6
+    assert check.max_loaded_slip_speed <= 0.01
+    # the tail still carries the weight: forces balance gravity up to the momentum's change (39)
+    m, g = problem.robot.mass, 9.81
+    for chi in X[-knots:]:
+        assert abs(problem.X.get_np(chi, "f")[2].sum() - m * g) < 0.05 * m * g
+    # the multipliers are the plan's, shifted and held
+    step = problem.nx + problem.nu
+    assert np.array_equal(lam_g[:(problem.N - knots) * problem.n_g_block], sol.lam_g[knots * problem.n_g_block:])
+    assert np.array_equal(lam_x[problem.nx:(problem.N - knots) * step], sol.lam_x[knots * step + problem.nx:problem.N * step])
+
+
+def test_a_retry_reuses_the_tail(swaying):
+    problem, sol, refs = swaying
+    problem.shift(sol, 1, refs)
+    first = problem.shift(sol, 2, refs)[0]
+    assert problem.last_shift["shift_iterations"] > 0
+    again = problem.shift(sol, 2, refs)[0]          # the retry after a failed warm solve
+    assert problem.last_shift == {} and np.array_equal(first, again)
