@@ -20,6 +20,7 @@ solver.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -112,6 +113,18 @@ class Solution:
     constraint_violation: float
     extra: dict = field(default_factory=dict)
 
+    @classmethod
+    def unsolved(cls, w: np.ndarray, X: np.ndarray, U: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray,
+                 status: str, constraint_violation: float = 0.0) -> "Solution":
+        """A plan no solver returned (a guess, a shifted or held plan), as a solve's starting point."""
+        return cls(w=w, lam_g=lam_g, lam_x=lam_x, X=X, U=U, success=False, status=status, iterations=0,
+                   solve_time_s=0.0, cost=0.0, constraint_violation=constraint_violation)
+
+
+def bound_violation(g: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> float:
+    """The largest violation of lb <= g <= ub (0 where it holds)."""
+    return float(max(np.max(lb - g, initial=0), np.max(g - ub, initial=0)))
+
 
 class _AbortCallback(ca.Callback):
     """Ipopt's iteration callback: asks Ipopt to stop when the problem's ``abort`` event is set."""
@@ -191,7 +204,6 @@ class DCCProblem:
 
         self._tail: DCCProblem | None = None     # tail_problem
         self.last_shift: dict = {}                 # what the last feasible_tail cost
-        self._shift_memo = None
         self._build_functions()
         self._build_nlp()
         self.build_time_s = time.perf_counter() - t_build
@@ -536,13 +548,7 @@ class DCCProblem:
         """
         Xs, Us = shifted_plan(sol.X, sol.U, knots)
         if refs is not None and self.settings.solver.shift == "feasible" and 0 < knots < self.N:
-            key = (knots, refs.vector().tobytes())
-            memo = self._shift_memo
-            if memo is None or memo[0] is not sol or memo[1] != key:     # a retry re-uses it
-                self._shift_memo = memo = (sol, key, self.feasible_tail(sol, knots, refs))
-            else:
-                self.last_shift = {}
-            Xs[self.N - knots:], Us[self.N - knots:] = memo[2]
+            Xs[self.N - knots:], Us[self.N - knots:] = self.feasible_tail(sol, knots, refs)
         step = self.nx + self.nu
         lx = sol.lam_x
         lx_blocks = [lx[k * step:(k + 1) * step] for k in range(self.N)]
@@ -572,14 +578,13 @@ class DCCProblem:
         """
         T = self.tail_problem()
         T.abort = self.abort
-        tail_refs = References(**{**refs.__dict__, "relaxation": 1.0})
+        tail_refs = dataclasses.replace(refs, relaxation=1.0)
         X, U = [sol.X[-1]], []
         spent_s, spent_it, held_count, worst = 0.0, 0, 0, 0.0
         while len(U) < knots:
             Xg, Ug = np.repeat(X[-1][None, :], T.N + 1, axis=0), np.repeat(sol.U[-1:], T.N, axis=0)
-            held = Solution(w=T.pack(Xg, Ug), lam_g=np.tile(sol.lam_g[-self.n_g_block:], T.N),
-                            lam_x=np.zeros(T.n_w), X=Xg, U=Ug, success=False, status="held", iterations=0,
-                            solve_time_s=0.0, cost=0.0, constraint_violation=T.violation(Xg, Ug, tail_refs))
+            held = Solution.unsolved(T.pack(Xg, Ug), Xg, Ug, np.tile(sol.lam_g[-self.n_g_block:], T.N),
+                                     np.zeros(T.n_w), "held", T.violation(Xg, Ug, tail_refs))
             tail = T.solve(X[-1], tail_refs, guess=held, warm=True, budget=True)
             spent_s, spent_it = spent_s + tail.solve_time_s, spent_it + tail.iterations
             ok = bool(np.all(np.isfinite(tail.w)) and tail.constraint_violation < held.constraint_violation)
@@ -595,11 +600,8 @@ class DCCProblem:
     def violation(self, X: np.ndarray, U: np.ndarray, refs: References) -> float:
         """The largest constraint violation of a plan (states (N+1, nx), controls (N, nu))."""
         p = refs.vector()
-        worst = 0.0
-        for k in range(self.N):
-            g = np.asarray(self.interval(X[k], U[k], X[k + 1], p, self.frame_weights[k])[0]).ravel()
-            worst = max(worst, float(np.max(self.g_block_lb - g)), float(np.max(g - self.g_block_ub)))
-        return max(worst, 0.0)
+        return max(bound_violation(np.asarray(self.interval(X[k], U[k], X[k + 1], p, self.frame_weights[k])[0])
+                                   .ravel(), self.g_block_lb, self.g_block_ub) for k in range(self.N))
 
     # ------------------------------------------------------------------ solving
     def solve_arguments(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
@@ -638,7 +640,7 @@ class DCCProblem:
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
-        viol = float(max(np.max(self.lbg - g, initial=0), np.max(g - self.ubg, initial=0)))
+        viol = bound_violation(g, self.lbg, self.ubg)
         X, U = self.unpack(w)
         return Solution(w=w, lam_g=np.asarray(res["lam_g"]).ravel(), lam_x=np.asarray(res["lam_x"]).ravel(),
                         X=X, U=U, success=bool(stats.get("success", False)),
@@ -651,4 +653,6 @@ class DCCProblem:
                                # with a Hessian perturbation (the rank-deficient contact rows)
                                "inertia_corrections": int(sum(r > 0 for r in stats.get("iterations", {})
                                                               .get("regularization_size", []))),
-                               **shift})
+                               # where the solve started (the shifted plan, the feasible tail's
+                               # included): a retry starts there again, without the multipliers
+                               "start": args["x0"], **shift})

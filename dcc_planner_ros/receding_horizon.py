@@ -130,9 +130,7 @@ class RecedingHorizonPlanner:
             X.set_np(g, "f", f)
         Xg = np.repeat(g[None, :], P.N + 1, axis=0)
         Ug = np.zeros((P.N, P.nu))
-        return Solution(w=P.pack(Xg, Ug), lam_g=np.zeros(P.N * P.n_g_block), lam_x=np.zeros(P.n_w),
-                        X=Xg, U=Ug, success=False, status="guess", iterations=0, solve_time_s=0.0,
-                        cost=0.0, constraint_violation=0.0)
+        return Solution.unsolved(P.pack(Xg, Ug), Xg, Ug, np.zeros(P.N * P.n_g_block), np.zeros(P.n_w), "guess")
 
     def _continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool,
                       budget: bool = False, relaxations: list | None = None) -> Solution:
@@ -240,12 +238,9 @@ class RecedingHorizonPlanner:
             sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
             attempts.append(sol.status)
             if not sol.success and sol.status != "User_Requested_Stop":
-                w0 = self.problem.shift(self.previous, shift, refs)[0]   # the same (feasible) shift
-                X0, U0 = self.problem.unpack(w0)
-                shifted = Solution(w=w0, lam_g=np.zeros_like(self.previous.lam_g),
-                                   lam_x=np.zeros_like(self.previous.lam_x), X=X0, U=U0, success=False,
-                                   status="shifted", iterations=0, solve_time_s=0.0, cost=0.0,
-                                   constraint_violation=0.0)
+                w0 = sol.extra["start"]      # the same shifted plan (and feasible tail)
+                shifted = Solution.unsolved(w0, *self.problem.unpack(w0), np.zeros_like(self.previous.lam_g),
+                                            np.zeros_like(self.previous.lam_x), "shifted")
                 spent_s, spent_it = sol.solve_time_s, sol.iterations
                 sol = self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True)
                 attempts.append(sol.status)

@@ -23,7 +23,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from .ocp import DCCProblem
+from .ocp import DCCProblem, bound_violation
 from .planner_state import standing_state
 from .receding_horizon import Goal, RecedingHorizonPlanner
 from .robot_model import RobotModel
@@ -53,8 +53,7 @@ def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
 
 def _violation(problem: DCCProblem, args: dict, w: np.ndarray, g: np.ndarray) -> float:
     """The largest violation of a bound of g or of x."""
-    return float(max(np.max(args["lbg"] - g, initial=0), np.max(g - args["ubg"], initial=0),
-                     np.max(args["lbx"] - w, initial=0), np.max(w - args["ubx"], initial=0)))
+    return max(bound_violation(g, args["lbg"], args["ubg"]), bound_violation(w, args["lbx"], args["ubx"]))
 
 
 def _library_functions(problem: DCCProblem, n_p: int):

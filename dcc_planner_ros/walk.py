@@ -285,11 +285,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.t.append(t)
         rec.states.append(chi)
         rec.distance.append(dist)
+        tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
+            if "shift_iterations" in sol.extra else ""
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
-                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad"
-                 + (f"  tail {sol.extra['shift_iterations']} it"
-                    + (f" ({sol.extra['shift_held']} held)" if sol.extra['shift_held'] else "")
-                    if "shift_iterations" in sol.extra else ""))
+                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
         if failed_in_row >= w.max_failed_cycles:
             progress(f"giving up: {failed_in_row} failed cycles in a row")
             break

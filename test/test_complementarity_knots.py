@@ -120,9 +120,7 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     U.set_np(u1, "u_f", uf1)
     x2 = np.asarray(x1 + dt * np.asarray(P.dynamics(x1, u1)).ravel())
     assert abs(X.get_np(x2, "p")[2, 0]) < 1e-12 and abs(X.get_np(x2, "f")[2, 0]) < 1e-12
-    sol = Solution(w=np.zeros(0), lam_g=np.zeros(0), lam_x=np.zeros(0), X=np.array([chi, x1, x2]),
-                   U=np.array([u, u1]), success=True, status="test", iterations=0, solve_time_s=0.0,
-                   cost=0.0, constraint_violation=0.0)
+    sol = Solution.unsolved(np.zeros(0), np.array([chi, x1, x2]), np.array([u, u1]), np.zeros(0), np.zeros(0), "test")
     checked = RecedingHorizonPlanner(P).check(sol)
     if discretization == "rate":
         assert checked.max_complementarity_residual <= 1e-9, "the rate form admits the hop"

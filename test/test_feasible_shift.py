@@ -8,6 +8,7 @@ old last knot, the shifted plan meets every constraint of the problem and the wa
 import numpy as np
 import pytest
 
+from dcc_planner_ros.ocp import Solution
 from dcc_planner_ros.planner_state import standing_state
 from dcc_planner_ros.receding_horizon import RecedingHorizonPlanner
 
@@ -45,9 +46,7 @@ def test_the_feasible_shift_meets_every_constraint_and_check(swaying, icub_setti
     assert problem.violation(X, U, refs) <= tol
     # and the walk's independent checks, with numeric Pinocchio, at every knot
     planner = RecedingHorizonPlanner(problem)
-    shifted = type(sol)(w=w, lam_g=lam_g, lam_x=lam_x, X=X, U=U, success=True, status="shifted",
-                        iterations=0, solve_time_s=0.0, cost=0.0, constraint_violation=0.0)
-    check = planner.check(shifted)
+    check = planner.check(Solution.unsolved(w, X, U, lam_g, lam_x, "shifted"))
     assert check.max_complementarity_residual <= tol
     assert check.max_com_consistency_error <= 1e-4
     assert check.max_contact_point_error <= 1e-4
@@ -63,10 +62,12 @@ def test_the_feasible_shift_meets_every_constraint_and_check(swaying, icub_setti
     assert np.array_equal(lam_x[problem.nx:(problem.N - knots) * step], sol.lam_x[knots * step + problem.nx:problem.N * step])
 
 
-def test_a_retry_reuses_the_tail(swaying):
+def test_a_solve_records_the_feasible_shift_it_started_from(swaying):
+    """The retry after a failed warm solve starts from the recorded start, with no second tail solve."""
     problem, sol, refs = swaying
-    problem.shift(sol, 1, refs)
-    first = problem.shift(sol, 2, refs)[0]
-    assert problem.last_shift["shift_iterations"] > 0
-    again = problem.shift(sol, 2, refs)[0]          # the retry after a failed warm solve
-    assert problem.last_shift == {} and np.array_equal(first, again)
+    chi = sol.X[2]
+    w0 = problem.shift(sol, 2, refs)[0].copy()
+    w0[:problem.nx] = chi
+    warm = problem.solve(chi, refs, guess=sol, shift_knots=2, budget=True)
+    assert warm.extra["shift_iterations"] > 0 and warm.extra["shift_held"] == 0
+    assert np.array_equal(warm.extra["start"], w0)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dcc_planner_ros.complementarity import ComplementarityParameters, interval_normal_residual
-from dcc_planner_ros.ocp import GRAVITY, DCCProblem, References
+from dcc_planner_ros.ocp import GRAVITY, References
 from dcc_planner_ros.planner_state import standing_state
 
 
