@@ -34,7 +34,9 @@ dcc_planner:
       normal: dcc
       # planar complementarity variant (tanh | relaxed)
       planar: tanh
-      # how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) at each interval's start, as (14) reads (a point can then carry force in the air at a knot); 'difference' bounds the product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at every knot; 'both_ends' imposes (14) at each interval's end too (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends)
+      # what a contact point is in the problem: 'kinematic', p_i the forward kinematics of the joints (44) and p_i' its displacement between knots over dt, the tanh planar condition once per foot (complementarity.foot_planar_dcc): a smaller, full-rank problem; 'states', the report's: p_i a state tied to the joints by the equality (44), its velocity a control (38) (docs/design.md) (kinematic | states)
+      points: kinematic
+      # how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) at each interval's start, as (14) reads (a point can then carry force in the air at a knot); 'difference' bounds the product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at every knot; 'both_ends' imposes (14) at each interval's end too; 'invariant' adds h n^T f <= eps / K_bs at every knot, which (14) keeps in continuous time (the rate and both_ends forms ask it at the horizon's last knot) (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
       dcc_discretization: rate
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3
@@ -94,8 +96,8 @@ dcc_planner:
       swing: 1000.0
       # the sum of the contact points' heights, faded in within targets.settle_distance of the goal: there a foot lands instead of hovering, which (57) alone does not ask since it averages airborne points too (an addition to the report) [1/m]
       ground_contact: 10.0
-      # the CoM (x, y) towards the mean contact point, faded in like ground_contact, so that the walk ends standing on both feet (an addition to the report) [1/m^2]
-      support_centre: 100.0
+      # the CoM (x, y) towards the mean contact point, faded in like ground_contact, so that the walk ends standing on both feet (an addition to the report). With 100 and contact points from the joints, the iCub and TALOS walks to 0.5 m ended with the weight on one foot [1/m^2]
+      support_centre: 1000.0
       # Gamma_yaw: both feet towards the goal yaw (eq. 61)
       foot_yaw: 2000.0
       # at the horizon's last knot, the capture point towards the centre of pressure, so that no plan ends falling (an addition to the report) [1/m^2]

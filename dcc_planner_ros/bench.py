@@ -123,6 +123,7 @@ PLANNER_CASES = {
     # name: settings changes against the robot's params file
     "exact Hessian (structured, compiled)": {"solver.hessian": "exact"},
     "exact Hessian, held shift (the last knot repeated)": {"solver.hessian": "exact", "solver.shift": "hold"},
+    "exact Hessian, contact points as states (44)": {"solver.hessian": "exact", "contact.points": "states"},
     "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
     "limited-memory Hessian (structured, compiled)": {"solver.hessian": "limited-memory"},
     "exact Hessian, 10 knots of 0.2 s": {"horizon.knots": 10, "horizon.dt": 0.2, "walk.advance_knots": 1},

@@ -195,7 +195,9 @@ def _ros_command(name: str, argv: list[str]) -> int:
         doc = {"node": "the planner node (as planner_node): dcc-planner node --ros-args --params-file "
                        "config/icub.yaml [-p name:=value ...]",
                "mock-robot": "a kinematic robot that follows the planner's references: dcc-planner mock-robot "
-                             "--ros-args [-p rate:=100.0] [-p lockstep:=0.2] [-p robot_params:=config/icub.yaml]"}
+                             "--ros-args [-p rate:=100.0] [-p robot_params:=config/icub.yaml]; real time by default, "
+                             "beside a node on wall time; -p lockstep:=0.2 runs its own /clock (the node then "
+                             "needs -p use_sim_time:=true)"}
         print(f"usage: dcc-planner {name} [--ros-args ...]\n\n{doc[name]}")
         return 0
     if name == "node":

@@ -68,7 +68,9 @@ STATE_AT_INTERVAL_END: dict[str, bool] = {"dcc": False, "hyperbolic": True, "cla
 # Euler step of the start state (equal at a feasible point) was a worse NLP: TALOS stood for 10 s.
 # "both_ends" imposes (14) at the interval's end too, at x_k+1 under the interval's control: still a
 # bound on rates. Neither walks every scenario the default does (README, "DCC between knots").
-DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference", "both_ends")
+# "invariant" is "rate" with h n^T f <= eps / K_bs at every knot, DCC's invariant set (ocp; "rate" and
+# "both_ends" ask it at the horizon's last knot only).
+DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference", "both_ends", "invariant")
 
 
 @dataclass(frozen=True)
@@ -162,11 +164,13 @@ def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_
 
 def normal_rates(terrain: Terrain, p, f, p_dot, f_dot):
     """(h, n^T f, d/dt h, d/dt n^T f) of a point by the chain rule of eqs. (11)-(12)."""
-    h = terrain.height(p)
-    f_n = ca.dot(terrain.normal(p), f)
-    z = ca.vertcat(p, f)
-    z_dot = ca.vertcat(p_dot, f_dot)
-    return h, f_n, ca.jtimes(h, z, z_dot), ca.jtimes(f_n, z, z_dot)
+    ps, fs, ps_dot, fs_dot = (ca.SX.sym(name, 3) for name in ("p", "f", "p_dot", "f_dot"))
+    h = terrain.height(ps)
+    f_n = ca.dot(terrain.normal(ps), fs)
+    z, z_dot = ca.vertcat(ps, fs), ca.vertcat(ps_dot, fs_dot)
+    rates = ca.Function("normal_rates", [ps, fs, ps_dot, fs_dot],
+                        [h, f_n, ca.jtimes(h, z, z_dot), ca.jtimes(f_n, z, z_dot)])
+    return tuple(rates(p, f, p_dot, f_dot))   # p, f may be expressions (kinematic contact points)
 
 
 def planar_velocity(kind: str, prm: ComplementarityParameters, h, u_p):
@@ -182,6 +186,39 @@ def planar_velocity(kind: str, prm: ComplementarityParameters, h, u_p):
     if kind == "relaxed":
         return u_p
     raise ValueError(f"unknown planar complementarity '{kind}' (expected one of {', '.join(PLANAR_KINDS)})")
+
+
+# How sharply the planar condition of a rigid foot (:func:`foot_planar_dcc`) picks its lowest points
+# [1/m]: a point 1 cm above the lowest weighs e^-10 of it, so a foot standing on an edge or a corner
+# is gated by that edge or corner, and a flat foot by all four points alike.
+LOWEST_POINT_SHARPNESS = 1000.0
+
+
+def lowest_point_weights(heights):
+    """Weights (n,) that pick a foot's lowest points, smoothly: softmax(-k h), shifted by the mean
+    height so that no exponential overflows; equal when the foot is flat."""
+    n = heights.numel()
+    e = ca.exp(-LOWEST_POINT_SHARPNESS * (heights - ca.sum1(heights) / n))
+    return e / ca.sum1(e)
+
+
+def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, yaw_rate, radius: float, u_foot):
+    """The planar DCC (29)-(31) of one rigid foot, once per foot: (g, lower, upper), g = 0 (3 rows).
+
+    Per point, (30)-(31) read p_i,xy' = tanh(k_t h_i) u_p,xy: a point on the ground does not slide.
+    The points of a rigid foot move together, so once they are on the ground their 8 planar rows
+    hold 3 degrees of freedom (a rank-deficient Jacobian). Here the foot's planar twist at its lowest
+    points -- the weighted velocity v_low = sum w_i p_i,xy' (:func:`lowest_point_weights`) and its yaw
+    rate, scaled by `radius` to a velocity -- is tanh(k_t h_low) u_foot, h_low = sum w_i h_i. Flat
+    on the ground (all h_i = 0) that is every point at rest in the plane, as (30)-(31) ask; on an
+    edge it is both points of the edge at rest (the foot may roll about it); on one corner it also
+    stops the foot yawing about that corner, which (30)-(31) would allow.
+    """
+    w = lowest_point_weights(heights)
+    h_low = ca.dot(w, heights)
+    gate = ca.tanh(prm.planar_scaling * h_low)
+    twist = ca.vertcat(point_velocities[0:2, :] @ w, radius * yaw_rate)
+    return twist - gate * u_foot, ca.DM.zeros(3), ca.DM.zeros(3)
 
 
 def planar_complementarity(kind: str, prm: ComplementarityParameters, p_dot, f):

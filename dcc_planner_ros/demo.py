@@ -61,7 +61,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     log = out / "demo.mcap"
     node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
                    "-p", f"node.log:={log}"], out / "node.txt")
-    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}"], out / "mock.txt")
+    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}", "-p", "lockstep:=0.2"],
+                  out / "mock.txt")
     rclpy.init()
     demo = rclpy.create_node("dcc_planner_demo")
     reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)

@@ -94,8 +94,9 @@ class MockRobot(Node):
         super().__init__("mock_robot", allow_undeclared_parameters=True,
                          automatically_declare_parameters_from_overrides=False, **kwargs)
         self.declare_parameter("rate", 100.0, ParameterDescriptor(description="state publishing rate [Hz]"))
-        self.declare_parameter("lockstep", 0.2, ParameterDescriptor(
-            description="simulated seconds advanced per plan received, publishing /clock (0: real time) [s]"))
+        self.declare_parameter("lockstep", 0.0, ParameterDescriptor(
+            description="simulated seconds advanced per plan received, publishing /clock (run the node with "
+                        "use_sim_time:=true); 0: real time, stamped with the wall clock, as the node's default [s]"))
         self.declare_parameter("robot_params", "", ParameterDescriptor(
             description="params file of the planner (its robot.* parameters); empty: the iCub defaults"))
         path = self.get_parameter("robot_params").value

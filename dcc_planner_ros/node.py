@@ -139,10 +139,22 @@ class PlannerNode(Node):
         max_age = self.settings.node.max_state_age
         age = (self._now_ns() - stamp_ns) * 1e-9
         if max_age > 0 and age > max_age:
-            raise InputError(f"{topic} is {age:.3f} s old (node.max_state_age {max_age} s)")
+            raise InputError(f"{topic} is {age:.3f} s old (node.max_state_age {max_age} s)" + self._clock_hint(age))
         if previous is not None and stamp_ns < previous:
             raise InputError(f"{topic} stamp {stamp_ns * 1e-9:.3f} s is older than the last one "
                              f"({previous * 1e-9:.3f} s): time went backwards")
+
+    def _clock_hint(self, age: float) -> str:
+        """What to change when a state's age says its stamps and the node's clock are on different time
+        bases (an hour or more apart): use_sim_time, or the publisher's stamps."""
+        if abs(age) < 3600.0:
+            return ""
+        sim = bool(self.get_parameter("use_sim_time").value)
+        if sim:
+            return ("; the stamps are not on the node's simulated clock (use_sim_time is true): "
+                    "run the node with use_sim_time:=false for a publisher on wall time, or publish /clock")
+        return ("; the stamps are not on the node's wall clock (use_sim_time is false): a publisher on its "
+                "own /clock (a simulator, mock-robot -p lockstep:=0.2) needs the node's use_sim_time:=true")
 
     def _on_joint_state(self, msg: JointState) -> None:
         self._log_input("joint_states", msg)
@@ -321,6 +333,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Ctrl-C shut the context down while the executor was waiting ("context is not valid"): a
+        # shutdown like the others
     finally:
         if node is not None:
             node.close()

@@ -5,6 +5,13 @@ Read with ``formulation.md``. State chi and control U (76)::
     chi = ({f_i, p_i} for every contact point, h (6), x (3), p_B (3), rho_B (4), s (n))
     U   = ({u_f_i, u_p_i} for every contact point, v_B (3), u_rho (4), u_s (n))
 
+With ``contact.points: kinematic`` (the default) the points are not variables: p_i is the
+forward kinematics of (p_B, rho_B, s) (44), its velocity over an interval the displacement between
+the interval's knots, and the tanh planar condition holds once per foot on a twist control
+``u_foot`` (docs/design.md, "Contact points from the joints")::
+
+    chi = ({f_i}, h, x, p_B, rho_B, s),   U = ({u_f_i}, u_foot (3 per foot), v_B, u_rho, u_s)
+
 Multiple shooting with forward Euler over N intervals of dt. The decision
 vector is ``[chi_0, U_0, chi_1, U_1, ..., chi_{N-1}, U_{N-1}, chi_N]`` and the
 constraints come in N equal blocks, one per interval, so a solution (primal
@@ -28,7 +35,8 @@ import casadi as ca
 import numpy as np
 
 from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, contact_product, dcc_difference,
-                              normal_complementarity, normal_rates, planar_complementarity, planar_velocity)
+                              foot_planar_dcc, lowest_point_weights, normal_complementarity, normal_rates,
+                              planar_complementarity, planar_velocity)
 from .robot_model import RobotModel
 from .settings import Settings
 from .symbolic_model import SymbolicModel, quat_rate_map, rotation_from_quat
@@ -181,21 +189,37 @@ class DCCProblem:
         # difference between knots, or on its rate at both ends (complementarity.DCC_DISCRETIZATIONS)
         self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
         self.dcc_both_ends = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "both_ends"
+        self.dcc_invariant = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "invariant"
         # indices of each foot's contact points, "left" and "right"
         self.feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
                             for foot in ("left", "right")}
+        # each foot's largest distance of a contact point from their centroid (the yaw rate's lever)
+        self.foot_radius = {}
+        for foot, idx in self.feet_index.items():
+            corners = np.array([robot.contact_points[i].position for i in idx])
+            self.foot_radius[foot] = float(np.linalg.norm(corners - corners.mean(axis=0), axis=1).max())
+
+        # the contact points: states tied to the joints by (44), or functions of the joints
+        # (settings.contact.points, docs/design.md "Contact points from the joints")
+        self.kinematic_points = settings.contact.points == "kinematic"
+        # the tanh planar condition once per foot on the foot's planar twist (foot_planar_dcc)
+        self.foot_twist = self.kinematic_points and self.planar_kind == "tanh"
 
         # ---- layout (76)
         X, U = Layout(), Layout()
         X.add("f", 3, self.nc)      # contact forces f_i, world [N]
-        X.add("p", 3, self.nc)      # contact points p_i, world [m]
+        if not self.kinematic_points:
+            X.add("p", 3, self.nc)  # contact points p_i, world [m]
         X.add("h", 6)               # centroidal momentum (h^p, h^w) [kg m/s, kg m^2/s]
         X.add("com", 3)             # CoM x [m]
         X.add("p_B", 3)             # base position [m]
         X.add("rho", 4)             # base quaternion (w, x, y, z)
         X.add("s", self.n)          # joint positions [rad]
         U.add("u_f", 3, self.nc)    # force rates [N/s]
-        U.add("u_p", 3, self.nc)    # contact-point velocity controls [m/s]
+        if not self.kinematic_points:
+            U.add("u_p", 3, self.nc)    # contact-point velocity controls [m/s]
+        if self.foot_twist:
+            U.add("u_foot", 3, 2)   # each foot's planar twist control (v_x, v_y, r w_z) [m/s]
         U.add("v_B", 3)             # base linear velocity, base frame [m/s]
         U.add("u_rho", 4)           # quaternion rate [1/s]
         U.add("u_s", self.n)        # joint velocities [rad/s]
@@ -217,28 +241,50 @@ class DCCProblem:
         u = ca.SX.sym("U", self.nu)
         x_next = ca.SX.sym("chi_next", self.nx)
         ref = ca.SX.sym("ref", N_REFERENCE)
-        knot_w = ca.SX.sym("knot_weights", 2)  # this interval's frame weight (it grows along the
-        w_frame, w_terminal = knot_w[0], knot_w[1]  # horizon) and terminal weight (last interval only)
+        # this interval's frame weight (it grows along the horizon), its terminal weight and whether
+        # it is the last interval (1) or not (0)
+        knot_w = ca.SX.sym("knot_weights", 3)
+        w_frame, w_terminal, last = knot_w[0], knot_w[1], knot_w[2]
 
-        f, p = X.get(x, "f"), X.get(x, "p")
+        f = X.get(x, "f")
         h, com, p_B, rho, s = (X.get(x, k) for k in ("h", "com", "p_B", "rho", "s"))
-        u_f, u_p = U.get(u, "u_f"), U.get(u, "u_p")
+        u_f = U.get(u, "u_f")
         v_B, u_rho, u_s = (U.get(u, k) for k in ("v_B", "u_rho", "u_s"))
+        p_B_dot = rotation_from_quat(rho) @ v_B                                            # (41)
+
+        def points_of(chi):
+            """p_i (3 x n_c) of a state: its own variables, or the forward kinematics (44)."""
+            if not self.kinematic_points:
+                return X.get(chi, "p")
+            return sym.contact_positions(X.get(chi, "p_B"), X.get(chi, "rho"), X.get(chi, "s"))
+
+        p = points_of(x)
+        if self.kinematic_points:
+            # the points' velocity over the interval: their displacement between its knots, as for
+            # points that are states (38), where p_k+1 = p_k + dt p', so that a point at rest is at
+            # the same place at both knots, not only at rest at the first (J_i(q) q' at one knot
+            # leaves the Euler step of the joints free to move it by O(dt^2 |q'|^2))
+            p_dot = (points_of(x_next) - p) / self.dt
+        else:
+            u_p = U.get(u, "u_p")
+            p_dot = ca.horzcat(*[planar_velocity(self.planar_kind, self.prm, FLAT.height(p[:, i]), u_p[:, i])
+                                 for i in range(self.nc)])                                # (38), (30)-(31)
+        self.contact_kinematics = ca.Function("contact_kinematics", [x, u, x_next], [p, p_dot],
+                                              ["chi", "U", "chi_next"], ["p", "p_dot"])
+        self._contact_points = ca.Function("contact_points", [x], [p], ["chi"], ["p"])
 
         # ---- dynamics (37)-(43)
-        p_dot = ca.horzcat(*[planar_velocity(self.planar_kind, self.prm, FLAT.height(p[:, i]), u_p[:, i])
-                             for i in range(self.nc)])                                    # (38), (30)-(31)
         force = ca.sum2(f)
         torque = sum(ca.cross(p[:, i] - com, f[:, i]) for i in range(self.nc))
         h_dot = ca.vertcat(m * ca.DM(GRAVITY) + force, torque)                             # (39)
         com_dot = h[0:3] / m                                                               # (40)
-        p_B_dot = rotation_from_quat(rho) @ v_B                                            # (41)
-        chi_dot = ca.vertcat(ca.vec(u_f), ca.vec(p_dot), h_dot, com_dot, p_B_dot, u_rho, u_s)  # (37),(42),(43)
+        point_rates = [] if self.kinematic_points else [ca.vec(p_dot)]                     # (38)
+        chi_dot = ca.vertcat(ca.vec(u_f), *point_rates, h_dot, com_dot, p_B_dot, u_rho, u_s)  # (37),(42),(43)
         self.dynamics = ca.Function("dynamics", [x, u], [chi_dot], ["chi", "U"], ["chi_dot"])
 
-        # ---- equalities at a knot (44), (45), (47)
-        p_fk = sym.contact_positions(p_B, rho, s)
-        eq_knot = ca.vertcat(ca.vec(p - p_fk),                                             # (44)
+        # ---- equalities at a knot (44), (45), (47); (44) holds by construction for kinematic points
+        point_rows = [] if self.kinematic_points else [ca.vec(p - sym.contact_positions(p_B, rho, s))]  # (44)
+        eq_knot = ca.vertcat(*point_rows,
                              com - sym.com(p_B, rho, s),                                   # (45)
                              ca.sumsqr(rho) - 1)                                           # (47)
         # ---- inequalities at a knot: friction cone (49), whole-motion (53)-(56)
@@ -257,19 +303,34 @@ class DCCProblem:
         omega0 = ca.sqrt(9.81 / ca.fmax(com[2], 0.05))
         cop = ca.mtimes(p[0:2, :], f[2, :].T) / ca.fmax(ca.sum2(f[2, :]), 1.0)
         capture = com[0:2] + h[0:2] / (m * omega0) - cop
-        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6])                 # (49),(53)-(56)
+        # (52) h(p_i) >= 0: a bound on a point state, a row on kinematic points
+        heights = [p[2, :].T] if self.kinematic_points else []
+        ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], *heights)      # (49),(52)-(56)
+        n_h = self.nc if self.kinematic_points else 0
         self._ineq_knot_bounds = (
             np.concatenate([np.zeros(self.nc), [lim.min_feet_distance, -lim.max_feet_height_difference,
-                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3)]),
+                                                lim.min_com_height], -lim.max_angular_momentum * np.ones(3),
+                            np.zeros(n_h)]),
             np.concatenate([np.full(self.nc, np.inf), [np.inf, lim.max_feet_height_difference, np.inf],
-                            lim.max_angular_momentum * np.ones(3)]))
+                            lim.max_angular_momentum * np.ones(3), np.full(n_h, np.inf)]))
         self.capture_point = ca.Function("capture_point_error", [x], [capture])
 
         # ---- constraints on an interval: momentum (46), normal and planar complementarity
         omega_B = 2 * quat_rate_map(rho) @ u_rho                                           # (36)
         nu = ca.vertcat(v_B, omega_B, u_s)
         h_cmm = sym.centroidal_momentum(p_B, rho, s, nu)
-        eq_interval = h[3:6] - h_cmm[3:6]                                                  # (46)
+        eq_interval = [h[3:6] - h_cmm[3:6]]                                                # (46)
+        if self.foot_twist:     # the planar DCC (29)-(31), once per foot
+            feet_now = sym.feet(p_B, rho, s)
+            for j, (foot, idx) in enumerate(self.feet_index.items()):
+                R_foot = feet_now[2 * j + 1]
+                R_next = sym.feet(X.get(x_next, "p_B"), X.get(x_next, "rho"), X.get(x_next, "s"))[2 * j + 1]
+                turn = R_next @ R_foot.T                                                   # over the interval
+                yaw_rate = (turn[1, 0] - turn[0, 1]) / (2 * self.dt)                       # w_z dt = sin(yaw)
+                g, _, _ = foot_planar_dcc(self.prm, p[2, idx].T, p_dot[:, idx], yaw_rate, self.foot_radius[foot],
+                                          U.get(u, "u_foot")[:, j])
+                eq_interval.append(g)
+        eq_interval = ca.vertcat(*eq_interval)
         # The relaxations are scaled by ref[-1] (1 = the configured values): a continuation from a
         # looser contact model towards the configured one, used for cold starts (see solve).
         relax = ref[REF_RELAXATION]
@@ -280,7 +341,7 @@ class DCCProblem:
         comp = []
         # the state the normal condition reads: the interval's start (DCC) or its end (classical,
         # hyperbolic), so that the last knot is constrained too (complementarity.STATE_AT_INTERVAL_END)
-        p_end, f_end = X.get(x_next, "p"), X.get(x_next, "f")
+        p_end, f_end = points_of(x_next), X.get(x_next, "f")
         p_n, f_n_state = (p_end, f_end) if STATE_AT_INTERVAL_END[self.normal_kind] else (p, f)
         for i in range(self.nc):
             if self.dcc_difference:                                                        # (14), between knots
@@ -291,13 +352,25 @@ class DCCProblem:
                 g, _, ub = normal_complementarity(self.normal_kind, prm_relaxed, hz, f_n, hz_dot, f_n_dot)
             comp.append(g - ub)                                                            # (9), (14), (21)
             if self.dcc_both_ends:   # (14) at the interval's end too, under the interval's control
-                p_dot_end = planar_velocity(self.planar_kind, self.prm, FLAT.height(p_end[:, i]), u_p[:, i])
+                p_dot_end = p_dot[:, i] if self.kinematic_points else planar_velocity(
+                    self.planar_kind, self.prm, FLAT.height(p_end[:, i]), u_p[:, i])
                 hz, f_n, hz_dot, f_n_dot = normal_rates(FLAT, p_end[:, i], f_end[:, i], p_dot_end, u_f[:, i])
                 g, _, ub = normal_complementarity("dcc", prm_relaxed, hz, f_n, hz_dot, f_n_dot)
                 comp.append(g - ub)
             planar = planar_complementarity(self.planar_kind, prm_relaxed, p_dot[:, i], f[:, i])
             if planar is not None:                                                         # (102)
                 comp += [planar[0] - planar[2], planar[1] - planar[0]]
+        if self.normal_kind == "dcc" and not self.dcc_difference:
+            # DCC's invariant set: under (14) in continuous time, phi <= eps / K_bs holds once it
+            # holds (at that bound phi' <= 0); the rate at each interval's start does not keep it
+            # between knots, and leaves the last knot free. At the horizon's end always (measured
+            # without it: plans ended with a point 4 mm up carrying 78 N, from which the next
+            # horizon has no feasible rate), at every knot with dcc_discretization 'invariant'
+            # (docs/design.md, "DCC's invariant set at the knots"). Elsewhere the row is constant.
+            at = 1.0 if self.dcc_invariant else last
+            for i in range(self.nc):
+                phi = contact_product(FLAT, p_end[:, i], f_end[:, i])
+                comp.append(at * (phi - prm_relaxed.dcc_epsilon / prm.dcc_gain) - (1 - at))
         comp = ca.vertcat(*comp)
         self._comp_bounds = (np.full(comp.numel(), -np.inf), np.zeros(comp.numel()))
 
@@ -305,7 +378,7 @@ class DCCProblem:
         #      and its end state, so the cost is 1/2 |r|^2 of the stacked weighted residuals (and
         #      J_r^T J_r is its Gauss-Newton Hessian)
         fn = x_next
-        p1 = X.get(fn, "p")
+        p1 = p_end
         h1, s1 = X.get(fn, "h"), X.get(fn, "s")
         p_B1, rho1 = X.get(fn, "p_B"), X.get(fn, "rho")
         target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
@@ -329,14 +402,25 @@ class DCCProblem:
         r_f = ca.vertcat(*r_f)
         posture = ca.DM(robot.settings.posture)
         r_s = u_s + wts.joint_posture_gain * (s1 - posture)                                 # (65)
-        r_swing = ca.vertcat(*[(p[2, i] - tgt.swing_height) * u_p[0:2, i] for i in range(self.nc)])  # (66)
+        if self.foot_twist:
+            # (66) on the foot's twist control, as on its n_p points' controls moving with it
+            r_swing = ca.vertcat(*[np.sqrt(len(idx)) * (ca.dot(lowest_point_weights(p[2, idx].T), p[2, idx].T)
+                                                        - tgt.swing_height) * U.get(u, "u_foot")[:, j]
+                                   for j, idx in enumerate(self.feet_index.values())])
+        else:   # (66) on the points' controls (their velocities, for kinematic points)
+            planar_rate = p_dot if self.kinematic_points else u_p
+            r_swing = ca.vertcat(*[(p[2, i] - tgt.swing_height) * planar_rate[0:2, i] for i in range(self.nc)])
         feet1 = sym.feet(p_B1, rho1, s1)
         r_yaw = []
         for R in (feet1[1], feet1[3]):
             l_o, l_perp = R[0:2, 0], R[0:2, 1]
             r_yaw += [-yaw_s * l_o[0] + yaw_c * l_o[1], yaw_c * l_perp[0] + yaw_s * l_perp[1]]  # (61)
         r_yaw = ca.vertcat(*r_yaw)
-        r_up = ca.vec(u_p)                                                                  # (67), u_p* = 0
+        if self.foot_twist:   # (67): the twist controls, as the points' planar ones, and the points' rise
+            r_up = ca.vertcat(*[np.sqrt(len(idx)) * U.get(u, "u_foot")[:, j]
+                                for j, idx in enumerate(self.feet_index.values())], p_dot[2, :].T)
+        else:
+            r_up = ca.vec(p_dot if self.kinematic_points else u_p)                         # (67), u_p* = 0
         r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
         r_capture = self.capture_point(fn)
         # near the goal (settle > 0) the CoM over the mean contact point: the walk ends standing on
@@ -391,9 +475,10 @@ class DCCProblem:
         step = nx + nu
         self.n_w = N * step + nx
         growth = self.settings.weights.frame_orientation_growth
-        w_frame = np.zeros((N, 2))
+        w_frame = np.zeros((N, 3))
         w_frame[:, 0] = self.settings.weights.frame_orientation * np.exp(growth * np.arange(1, N + 1) / N)
         w_frame[-1, 1] = self.settings.weights.terminal_capture
+        w_frame[-1, 2] = 1.0
         self.frame_weights = w_frame
         if self.graph == "sx":
             # one SX expression graph for the whole horizon: fastest to evaluate in CasADi's VM
@@ -490,17 +575,23 @@ class DCCProblem:
         f_lo = np.full((3, self.nc), -np.inf)
         f_lo[2, :] = 0.0                                                                   # (48) f_z >= 0
         X.set_np(xl, "f", f_lo)
-        p_lo = np.full((3, self.nc), -np.inf)
-        p_lo[2, :] = 0.0                                                                   # (52) h(p) >= 0
-        X.set_np(xl, "p", p_lo)
+        if not self.kinematic_points:
+            p_lo = np.full((3, self.nc), -np.inf)
+            p_lo[2, :] = 0.0                                                               # (52) h(p) >= 0
+            X.set_np(xl, "p", p_lo)
         X.set_np(xl, "s", self.robot.joint_lower)                                          # joint limits
         X.set_np(xu, "s", self.robot.joint_upper)
         ul, uu = np.full(self.nu, -np.inf), np.full(self.nu, np.inf)
         U.set_np(ul, "u_f", -c.max_force_rate * np.ones((3, self.nc)))                   # (51)
         U.set_np(uu, "u_f", c.max_force_rate * np.ones((3, self.nc)))
-        M_v = np.repeat(np.asarray(c.max_point_velocity)[:, None], self.nc, axis=1)
-        U.set_np(ul, "u_p", -M_v)                                                          # (50)
-        U.set_np(uu, "u_p", M_v)
+        if not self.kinematic_points:
+            M_v = np.repeat(np.asarray(c.max_point_velocity)[:, None], self.nc, axis=1)
+            U.set_np(ul, "u_p", -M_v)                                                      # (50)
+            U.set_np(uu, "u_p", M_v)
+        if self.foot_twist:
+            M_foot = np.repeat(np.asarray(c.max_point_velocity)[[0, 1, 0], None], 2, axis=1)
+            U.set_np(ul, "u_foot", -M_foot)                                                # (50), per foot
+            U.set_np(uu, "u_foot", M_foot)
         vmax = np.minimum(self.robot.joint_velocity_limit, lim.max_joint_velocity)
         U.set_np(ul, "u_s", -vmax)
         U.set_np(uu, "u_s", vmax)
@@ -517,6 +608,25 @@ class DCCProblem:
         lb[:self.nx] = chi0
         ub[:self.nx] = chi0
         return lb, ub
+
+    # ------------------------------------------------------------------ the contact points of a plan
+    def points(self, X: np.ndarray) -> np.ndarray:
+        """The contact points p_i (..., 3, n_c) of states X (..., nx): the state's own, or (44)."""
+        X = np.asarray(X, dtype=float)
+        if not self.kinematic_points:
+            return self.X.get_np(X, "p")
+        flat = X.reshape(-1, self.nx)
+        # the map's output is (3, K n_c), knot after knot
+        P = np.asarray(self._contact_points.map(len(flat))(flat.T)).reshape(3, len(flat), self.nc)
+        return P.transpose(1, 0, 2).reshape(X.shape[:-1] + (3, self.nc))
+
+    def point_velocities(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """p_i' (K, 3, n_c) over the intervals of states X (K+1, nx) under controls U (K, nu): (38),
+        or the displacement between the knots over dt for points of the joints."""
+        X, U = np.atleast_2d(X), np.atleast_2d(U)
+        K = len(U)
+        V = np.asarray(self.contact_kinematics.map(K)(X[:K].T, U.T, X[1:K + 1].T)[1])      # (3, K n_c)
+        return V.reshape(3, K, self.nc).transpose(1, 0, 2)
 
     # ------------------------------------------------------------------ packing
     def pack(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ def foot_down(P: np.ndarray, F: np.ndarray, idx: list, threshold: float) -> np.n
 
 def contact_mask(problem: DCCProblem, X: np.ndarray, foot: str, threshold: float) -> np.ndarray:
     """(K,) whether a foot carries more than `threshold` [N] with all its points on the ground."""
-    return foot_down(problem.X.get_np(X, "p"), problem.X.get_np(X, "f"), problem.feet_index[foot], threshold)
+    return foot_down(problem.points(X), problem.X.get_np(X, "f"), problem.feet_index[foot], threshold)
 
 
 def foot_yaw_from_points(points: np.ndarray) -> float:
@@ -51,7 +51,7 @@ def planned_footsteps(problem: DCCProblem, X: np.ndarray) -> list[tuple[str, flo
     """(foot, x, y, yaw, t) of each touchdown in a plan: a foot that was off becomes loaded and down."""
     threshold = load_threshold(problem.robot.mass)
     out = []
-    P = problem.X.get_np(X, "p")
+    P = problem.points(X)
     for foot in ("left", "right"):
         on = contact_mask(problem, X, foot, threshold)
         idx = problem.feet_index[foot]
@@ -68,7 +68,8 @@ def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, 
     L, Lu = problem.X, problem.U
     K = X.shape[0]
     U_knots = np.concatenate([U, U[-1:]])        # the last knot holds the last interval's controls
-    p_dot = np.array([np.asarray(problem.dynamics(X[k], U_knots[k])).ravel()[L.slices["p"]] for k in range(K)])
+    p_dot = problem.point_velocities(X, U)
+    p_dot = np.concatenate([p_dot, p_dot[-1:]])   # and the last knot the last interval's
     rho = L.get_np(X, "rho")
     omega = np.array([2 * quat_rate_map(rho[k]) @ Lu.get_np(U_knots[k], "u_rho") for k in range(K)])   # (36)
     steps = planned_footsteps(problem, X)
@@ -77,7 +78,7 @@ def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, 
         joint_names=list(problem.robot.settings.joints), joint_positions=L.get_np(X, "s"),
         joint_velocities=Lu.get_np(U_knots, "u_s"),
         contact_names=[cp.name for cp in problem.robot.contact_points],
-        contact_positions=L.get_np(X, "p").swapaxes(1, 2), contact_velocities=p_dot.reshape(K, -1, 3),
+        contact_positions=problem.points(X).swapaxes(1, 2), contact_velocities=p_dot.swapaxes(1, 2),
         contact_forces=L.get_np(X, "f").swapaxes(1, 2), com=L.get_np(X, "com"),
         footsteps=[(foot, x, y, yaw) for foot, x, y, yaw, _ in steps],
         base_positions=L.get_np(X, "p_B"), base_quaternions=rho / np.linalg.norm(rho, axis=1, keepdims=True),
@@ -90,7 +91,7 @@ def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id:
     from .planner_state import standing_forces
     L = problem.X
     x = chi.copy()
-    p, com = L.get_np(x, "p"), L.get_np(x, "com")
+    p, com = problem.points(x), L.get_np(x, "com")
     down = p[2] < GROUND_HEIGHT
     f = np.zeros_like(p)
     if down.any():

@@ -14,6 +14,10 @@ import numpy as np
 from .ocp import GRAVITY, DCCProblem
 
 
+# a loaded point this close to the ground is on it: the plans' constraints hold to 1e-4 [m]
+ON_GROUND = 1e-4
+
+
 def standing_forces(problem: DCCProblem, points: np.ndarray, com: np.ndarray) -> np.ndarray:
     """Contact forces (3, n_c) that balance gravity with no moment about the CoM, nearest to equal shares.
 
@@ -42,7 +46,8 @@ def state_from_configuration(problem: DCCProblem, p_B, rho_B, s, nu=None, forces
     f = standing_forces(problem, p, com) if forces is None else np.asarray(forces, dtype=float)
     chi = np.zeros(problem.nx)
     X.set_np(chi, "f", f)
-    X.set_np(chi, "p", p)
+    if "p" in X.slices:
+        X.set_np(chi, "p", p)
     X.set_np(chi, "h", h)
     X.set_np(chi, "com", com)
     X.set_np(chi, "p_B", p_B)
@@ -68,17 +73,24 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     time (`forces`), or the standing distribution. A contact point within `contact_height`
     of the ground that carries force is put on it: an estimate's millimetre of error would
     otherwise leave the loaded point in the air, where the DCC of the first interval
-    (eq. 14) allows no force; a point higher up carries none.
+    (eq. 14) allows no force; a point higher up carries none. Contact points that are states
+    are moved down; contact points of the joints (settings.contact.points: kinematic) come
+    down with the base, by the loaded points' mean height, where it is above ON_GROUND.
     """
     nu = np.concatenate([v_B, omega_B, s_dot])
-    chi = state_from_configuration(problem, np.asarray(p_B, float), np.asarray(rho_B, float),
-                                   np.asarray(s, float), nu, forces)
+    p_B, rho_B, s = (np.asarray(v, float) for v in (p_B, rho_B, s))
+    chi = state_from_configuration(problem, p_B, rho_B, s, nu, forces)
     X = problem.X
-    p, f = X.get_np(chi, "p").copy(), X.get_np(chi, "f").copy()
+    p, f = problem.points(chi).copy(), X.get_np(chi, "f").copy()
     loaded = f[2] > 1e-6
     down = loaded & (p[2] <= contact_height)
-    p[2, down] = 0.0
     f[:, loaded & ~down] = 0.0
+    if problem.kinematic_points:
+        if down.any() and p[2, down].mean() > ON_GROUND:
+            p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
+        chi = state_from_configuration(problem, p_B, rho_B, s, nu, f)
+        return chi
+    p[2, down] = 0.0
     p[2] = np.maximum(p[2], 0.0)                                                          # (52)
     X.set_np(chi, "p", p)
     X.set_np(chi, "f", f)

@@ -9,6 +9,8 @@ the contact points at every knot, the complementarity and friction residuals).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -75,7 +77,7 @@ class RecedingHorizonPlanner:
 
     def centroid(self, chi: np.ndarray) -> np.ndarray:
         """Mean of all contact points (x, y)."""
-        return self.problem.X.get_np(chi, "p")[:2].mean(axis=1)
+        return self.problem.points(chi)[:2].mean(axis=1)
 
     def goal_errors(self, chi: np.ndarray, goal: Goal) -> tuple[float, float]:
         """(distance of the mean contact point to the goal, |feet yaw - goal yaw|)."""
@@ -204,7 +206,12 @@ class RecedingHorizonPlanner:
         sol = self._seed._cold_start(chi, refs, seed_attempts)
         attempts += [f"{self._seed.settings.contact.normal}: {a}" for a in seed_attempts]
         refs.relaxation = 1.0
-        return sol
+        # the blocks of constraints agree up to the complementarity rows' end, where DCC has its
+        # invariant rows (ocp): their multipliers are dropped, or missing ones start at zero
+        N, n_seed, n_own = self.problem.N, self._seed.problem.n_g_block, self.problem.n_g_block
+        blocks = sol.lam_g.reshape(N, n_seed)[:, :n_own]
+        lam_g = np.concatenate([blocks, np.zeros((N, max(n_own - n_seed, 0)))], axis=1).ravel()
+        return dataclasses.replace(sol, lam_g=lam_g)
 
     def reset(self) -> None:
         """Forget the warm start: the next plan is a cold start."""
@@ -269,18 +276,20 @@ class RecedingHorizonPlanner:
             q = robot.pin_configuration(X.get_np(chi, "p_B"), X.get_np(chi, "rho") / np.linalg.norm(X.get_np(chi, "rho")),
                                         X.get_np(chi, "s"))
             com_err = max(com_err, float(np.abs(X.get_np(chi, "com") - robot.com(q)).max()))
-            point_err = max(point_err, float(np.abs(X.get_np(chi, "p").T - robot.contact_positions(q)).max()))
+            point_err = max(point_err, float(np.abs(P.points(chi).T - robot.contact_positions(q)).max()))
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
         comp = slip = 0.0
         # h n^T f at the knots after the first (the measured one)
-        product = max(float(np.max(X.get_np(chi, "p")[2] * X.get_np(chi, "f")[2])) for chi in sol.X[1:])
+        points = P.points(sol.X)
+        velocities = P.point_velocities(sol.X, sol.U)
+        product = max(float(np.max(points[k][2] * X.get_np(chi, "f")[2])) for k, chi in enumerate(sol.X) if k)
         contact = self.settings.contact
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
-            p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
-            p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
-            p_dot = np.asarray(P.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
+            p, f = points[k], X.get_np(chi, "f")
+            p1, f1 = points[k + 1], X.get_np(sol.X[k + 1], "f")
+            p_dot = velocities[k]
             loaded = f[2] > 10.0
             if loaded.any():
                 slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))

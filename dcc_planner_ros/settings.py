@@ -105,12 +105,21 @@ class ContactSettings:
     normal: str = param("dcc", "normal complementarity variant",
                         choices=("dcc", "hyperbolic", "classical"))
     planar: str = param("tanh", "planar complementarity variant", choices=("tanh", "relaxed"))
+    points: str = param("kinematic", "what a contact point is in the problem: 'kinematic', p_i the forward "
+                        "kinematics of the joints (44) and p_i' its displacement between knots over dt, the "
+                        "tanh planar condition once per foot (complementarity.foot_planar_dcc): a smaller, "
+                        "full-rank problem; 'states', the report's: p_i a state tied to the joints by the "
+                        "equality (44), its velocity a control (38) (docs/design.md)",
+                        choices=("kinematic", "states"))
     dcc_discretization: str = param("rate", "how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) "
                                     "at each interval's start, as (14) reads (a point can then carry force in "
                                     "the air at a knot); 'difference' bounds the product's finite difference, "
                                     "(phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at "
-                                    "every knot; 'both_ends' imposes (14) at each interval's end too "
-                                    "(complementarity.DCC_DISCRETIZATIONS)", choices=("rate", "difference", "both_ends"))
+                                    "every knot; 'both_ends' imposes (14) at each interval's end too; 'invariant' adds "
+                                    "h n^T f <= eps / K_bs at every knot, which (14) keeps in continuous time (the "
+                                    "rate and both_ends forms ask it at the horizon's last knot) "
+                                    "(complementarity.DCC_DISCRETIZATIONS)",
+                                    choices=("rate", "difference", "both_ends", "invariant"))
     friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
     dcc_gain: float = param(20.0, "DCC Baumgarte gain K_bs (eq. 14)", unit="1/s", lo=0.0, hi=1e4)
     dcc_epsilon: float = param(0.05, "DCC relaxation eps (eq. 14)", unit="N m/s", lo=0.0, hi=10.0)
@@ -174,9 +183,11 @@ class WeightSettings:
                                   "within targets.settle_distance of the goal: there a foot lands instead of "
                                   "hovering, which (57) alone does not ask since it averages airborne points "
                                   "too (an addition to the report)", unit="1/m", lo=0.0, hi=1e7)
-    support_centre: float = param(100.0, "the CoM (x, y) towards the mean contact point, faded in like "
+    support_centre: float = param(1000.0, "the CoM (x, y) towards the mean contact point, faded in like "
                                   "ground_contact, so that the walk ends standing on both feet (an addition "
-                                  "to the report)", unit="1/m^2", lo=0.0, hi=1e7)
+                                  "to the report). With 100 and contact points from the joints, the iCub and "
+                                  "TALOS walks to 0.5 m ended with the weight on one foot", unit="1/m^2",
+                                  lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
                                     "centre of pressure, so that no plan ends falling (an addition to "

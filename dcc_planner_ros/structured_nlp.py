@@ -49,7 +49,7 @@ def build_nlp_functions(problem, hessian: str) -> list[ca.Function]:
     # ---- one interval, as a function of z = (chi_k, U_k, chi_{k+1})
     z = ca.SX.sym("z", nz)
     ref = ca.SX.sym("ref", problem.interval.size1_in(3))
-    wf = ca.SX.sym("knot_weights", 2)
+    wf = ca.SX.sym("knot_weights", problem.interval.size1_in(4))
     lam = ca.SX.sym("lam", ng)
     sigma = ca.SX.sym("sigma")
     args = (z[:nx], z[nx:step], z[step:], ref, wf)

@@ -100,7 +100,7 @@ def plan_check_maxima(checks: list) -> dict:
 
 def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
     """A foot is in contact when its normal force exceeds `threshold` [N] and its points are down."""
-    return bool(foot_down(problem.X.get_np(chi, "p"), problem.X.get_np(chi, "f"), problem.feet_index[foot],
+    return bool(foot_down(problem.points(chi), problem.X.get_np(chi, "f"), problem.feet_index[foot],
                           threshold))
 
 
@@ -121,7 +121,7 @@ def touchdowns_from(times, P: np.ndarray, F: np.ndarray, feet_index: dict, thres
 def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
     """Touchdowns of a sequence of planner states."""
     X = problem.X
-    P = np.array([X.get_np(c, "p") for c in states])
+    P = problem.points(np.array(states))
     F = np.array([X.get_np(c, "f") for c in states])
     return touchdowns_from(times, P, F, problem.feet_index, load_threshold(problem.robot.mass))
 
@@ -335,7 +335,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
 def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -> None:
     """walk.png of a walk's record."""
     X = problem.X
-    P = np.array([X.get_np(c, "p") for c in rec.states])
+    P = problem.points(np.array(rec.states))
     F = np.array([X.get_np(c, "f") for c in rec.states])
     com = np.array([X.get_np(c, "com") for c in rec.states])
     plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * 9.81, summary, path)

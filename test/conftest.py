@@ -34,7 +34,7 @@ def standing_references(icub):
 
     def make(problem, chi0, com_velocity=(0.0, 0.0, 0.0)):
         R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
-        return References(centroid_target=problem.X.get_np(chi0, "p")[:2].mean(axis=1), foot_yaw=0.0,
+        return References(centroid_target=problem.points(chi0)[:2].mean(axis=1), foot_yaw=0.0,
                           com_velocity=np.asarray(com_velocity, dtype=float), travel_yaw=0.0, frame_rotation=R)
     return make
 

@@ -4,6 +4,9 @@ contact point on the ground over one interval, the horizon's last included; an u
 Read at an interval's start, the classical (9) and hyperbolic (21) conditions left the last knot's
 state free: every classical and hyperbolic plan of a walk lifted both feet 1 cm at the last knot
 with the weight still on them (complementarity.STATE_AT_INTERVAL_END).
+
+The points here are states (contact.points: states), so that one point can be moved alone; with
+points of the joints, test_kinematic_points.py asks the same of a whole foot.
 """
 
 import numpy as np
@@ -20,7 +23,7 @@ LIFT = 0.01      # m, over one interval
 @pytest.mark.parametrize("kind", ["dcc", "hyperbolic", "classical"])
 def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_settings, icub_symbolic, kind):
     # a two-knot horizon, CasADi's own derivatives: nothing to compile; the interval is the last one
-    settings = icub_settings.replace(**{"contact.normal": kind, "horizon.knots": 2,
+    settings = icub_settings.replace(**{"contact.normal": kind, "horizon.knots": 2, "contact.points": "states",
                                         "solver.derivatives": "casadi"})
     P = DCCProblem(icub, settings, icub_symbolic)
     X, U = P.X, P.U
@@ -30,7 +33,7 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
     refs = References(centroid_target=X.get_np(chi, "p")[:2].mean(axis=1), foot_yaw=0.0,
                       com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=np.eye(3))
     n_comp = P.nc
-    ub = P.g_block_ub[-n_comp:]
+    ub = P.g_block_ub[P.g_slices["complementarity"]][:n_comp]
 
     def comp_rows(point, unload):
         """The interval's normal-complementarity rows when `point` rises LIFT during it."""
@@ -48,7 +51,7 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
         p1[2, point] += LIFT
         X.set_np(x1, "p", p1)
         g, _ = P.interval(x0, u, x1, refs.vector(), P.frame_weights[-1])
-        return np.asarray(g).ravel()[-n_comp:]
+        return np.asarray(g).ravel()[P.g_slices["complementarity"]][:n_comp]
 
     loaded = comp_rows(0, unload=False)
     assert loaded[0] > ub[0] + 1e-3, f"{kind}: a point carrying {f[2, 0]:.0f} N lifted {LIFT} m in one interval"
@@ -70,7 +73,8 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     """DCC (14) as a bound on the rate at the interval's start lets the product jump between knots by
     the Euler cross term dt^2 h' (n^T f)'; on the product's finite difference it does not."""
     settings = icub_settings.replace(**{"contact.normal": "dcc", "contact.dcc_discretization": discretization,
-                                        "horizon.knots": 2, "solver.derivatives": "casadi"})
+                                        "horizon.knots": 2, "contact.points": "states",
+                                        "solver.derivatives": "casadi"})
     P = DCCProblem(icub, settings, icub_symbolic)
     X, U = P.X, P.U
     dt = P.dt
@@ -95,8 +99,9 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     assert phi1 == pytest.approx(GAP_END[0] * GAP_END[1], rel=1e-9)
     n_comp = P.nc * (2 if discretization == "both_ends" else 1)      # point 0's rows come first
     g, _ = P.interval(chi, u, x1, refs.vector(), P.frame_weights[-1])
-    g = np.asarray(g).ravel()
-    row, ub = g[-n_comp], P.g_block_ub[-n_comp]
+    first = P.g_slices["complementarity"].start
+    g, ubs = np.asarray(g).ravel()[first:first + n_comp], P.g_block_ub[first:first + n_comp]
+    row, ub = g[0], ubs[0]
     eps, K = settings.contact.dcc_epsilon, settings.contact.dcc_gain
     if discretization in ("rate", "both_ends"):
         assert row <= ub, "the rate at the start admits the jump: the gap the other forms close"
@@ -104,8 +109,8 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     if discretization == "both_ends":
         # (14) at the interval's end, under its control: zeta = h' f + h f' at (h1, f1)
         zeta_end = up[2, 0] * f1[2, 0] + p1[2, 0] * uf[2, 0]
-        assert g[-n_comp + 1] - P.g_block_ub[-n_comp + 1] == pytest.approx(zeta_end + K * phi1 - eps, rel=1e-9)
-        assert g[-n_comp + 1] > P.g_block_ub[-n_comp + 1] + 0.5, "the end of the interval rejects the jump"
+        assert g[1] - ubs[1] == pytest.approx(zeta_end + K * phi1 - eps, rel=1e-9)
+        assert g[1] > ubs[1] + 0.5, "the end of the interval rejects the jump"
     if discretization == "difference":
         assert row > ub + 0.5, f"the difference form rejects h n^T f = {phi1:.3f} N m at the next knot"
         # the row is the product's finite difference (14), read from the end state

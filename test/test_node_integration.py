@@ -42,7 +42,7 @@ def session(tmp_path_factory):
     rclpy.init(context=ctx, domain_id=random.randint(100, 200))
     planner = PlannerNode(context=ctx, parameter_overrides=[Parameter("use_sim_time", value=True),
                                                             Parameter("node.log", value=str(log))])
-    mock = MockRobot(context=ctx)
+    mock = MockRobot(context=ctx, parameter_overrides=[Parameter("lockstep", value=0.2)])
     probe = rclpy.create_node("probe", context=ctx)
     received = {topic: [] for topic in OUTPUT_TOPICS}
     states = {"joint_states": [], "odom": []}

@@ -46,7 +46,7 @@ def test_sigint_during_a_solve_stops_the_solve_joins_the_thread_and_finishes_the
     env = _env()
     log = tmp_path / "node.mcap"
     node = _start(["node", "--ros-args", "-p", "use_sim_time:=true", "-p", f"node.log:={log}"], env)
-    mock = _start(["mock-robot"], env)
+    mock = _start(["mock-robot", "--ros-args", "-p", "lockstep:=0.2"], env)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
     probe = rclpy.create_node("probe", context=ctx)

@@ -22,7 +22,7 @@ def standing(problem, standing_references):
 def test_standing_start_forces_balance_gravity(problem, standing, icub):
     chi0, _ = standing
     f = problem.X.get_np(chi0, "f")
-    p = problem.X.get_np(chi0, "p")
+    p = problem.points(chi0)
     com = problem.X.get_np(chi0, "com")
     assert np.allclose(f.sum(axis=1), -icub.mass * GRAVITY, atol=1e-9)
     torque = sum(np.cross(p[:, i] - com, f[:, i]) for i in range(p.shape[1]))
@@ -41,7 +41,7 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
     prm = ComplementarityParameters.from_settings(icub_settings.contact)
     mu = icub_settings.contact.friction_coefficient
     for k, chi in enumerate(sol.X):
-        f, p = X.get_np(chi, "f"), X.get_np(chi, "p")
+        f, p = X.get_np(chi, "f"), problem.points(chi)
         # forces carry the weight at every knot, both feet stay on the ground
         assert abs(f[2].sum() - m * g) < 0.02 * m * g
         assert np.abs(p[2]).max() < 1e-3
@@ -55,10 +55,10 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
     # the chosen normal complementarity holds at every interval
     for k in range(problem.N):
         chi, u = sol.X[k], sol.U[k]
-        p, f = X.get_np(chi, "p"), X.get_np(chi, "f")
+        p, f = problem.points(chi), X.get_np(chi, "f")
         u_f = problem.U.get_np(u, "u_f")
-        p_dot = np.asarray(problem.dynamics(chi, u)).ravel()[X.slices["p"]].reshape(-1, 3).T
-        p1, f1 = X.get_np(sol.X[k + 1], "p"), X.get_np(sol.X[k + 1], "f")
+        p_dot = problem.point_velocities(sol.X[k:k + 2], sol.U[k:k + 1])[0]
+        p1, f1 = problem.points(sol.X[k + 1]), X.get_np(sol.X[k + 1], "f")
         c = icub_settings.contact
         r = interval_normal_residual(c.normal, c.dcc_discretization, prm, problem.dt, p[2], f[2], p_dot[2], u_f[2],
                                      p1[2], f1[2])

@@ -8,7 +8,9 @@ import pytest
 from dcc_planner_ros.ocp import DCCProblem
 from dcc_planner_ros.planner_state import standing_state
 from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
-from dcc_planner_ros.walk import KinematicRobot, foot_contact, WalkLogError, run_walk, state_from_walk_log, touchdowns
+from dcc_planner_ros.plan_output import foot_down
+from dcc_planner_ros.walk import (KinematicRobot, WalkLogError, foot_contact, run_walk, state_from_walk_log, touchdowns,
+                                touchdowns_from)
 
 
 @pytest.fixture(scope="module")
@@ -59,31 +61,32 @@ def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(probl
     X = problem.X
     assert np.abs(new - sol.X[2]).max() < 1e-3
     q = icub.pin_configuration(X.get_np(new, "p_B"), X.get_np(new, "rho"), X.get_np(new, "s"))
-    assert np.abs(X.get_np(new, "p").T - icub.contact_positions(q)).max() < 1e-4     # (44)
+    assert np.abs(problem.points(new).T - icub.contact_positions(q)).max() < 1e-4    # (44)
     assert np.abs(X.get_np(new, "com") - icub.com(q)).max() < 1e-4                   # (45)
     assert np.linalg.norm(X.get_np(new, "rho")) == pytest.approx(1.0)
 
 
 def test_touchdown_detection(problem):
+    """Standing, the left foot lifted 3 cm and 0.1 m ahead unloaded, then down there with its load."""
     chi = standing_state(problem)
-    X = problem.X
-    lifted = chi.copy()
-    f, p = X.get_np(lifted, "f").copy(), X.get_np(lifted, "p").copy()
-    f[:, :4] = 0.0
-    p[2, :4] = 0.03
-    p[0, :4] += 0.1
-    X.set_np(lifted, "f", f)
-    X.set_np(lifted, "p", p)
-    landed = lifted.copy()
-    p[2, :4] = 0.0
-    f2 = X.get_np(chi, "f")
-    X.set_np(landed, "p", p)
-    X.set_np(landed, "f", f2)
+    standing_points, standing_forces = problem.points(chi), problem.X.get_np(chi, "f")
+    lifted_points, lifted_forces = standing_points.copy(), standing_forces.copy()
+    lifted_forces[:, :4] = 0.0
+    lifted_points[2, :4] = 0.03
+    lifted_points[0, :4] += 0.1
+    landed_points = lifted_points.copy()
+    landed_points[2, :4] = 0.0
+    P = np.array([standing_points, lifted_points, landed_points])
+    F = np.array([standing_forces, lifted_forces, standing_forces])
     threshold = 0.05 * problem.robot.mass * 9.81
-    assert foot_contact(problem, chi, "left", threshold) and not foot_contact(problem, lifted, "left", threshold)
-    tds = touchdowns(problem, [0.0, 0.1, 0.2], [chi, lifted, landed])
+    left = problem.feet_index["left"]
+    assert foot_contact(problem, chi, "left", threshold)
+    assert list(foot_down(P, F, left, threshold)) == [True, False, True]
+    tds = touchdowns_from([0.0, 0.1, 0.2], P, F, problem.feet_index, threshold)
     assert len(tds) == 1 and tds[0]["foot"] == "left" and tds[0]["t"] == 0.2
-    assert tds[0]["x"] == pytest.approx(X.get_np(landed, "p")[0, :4].mean())
+    assert tds[0]["x"] == pytest.approx(landed_points[0, :4].mean())
+    # the same from the planner's states: a standing walk touches nothing down
+    assert touchdowns(problem, [0.0, 0.1], [chi, chi]) == []
 
 
 SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",
@@ -128,6 +131,8 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     chi1, cycle = state_from_walk_log(problem, log, None)
     assert cycle == 1
     for name in ("p_B", "rho", "s", "p", "com", "h", "f"):
+        if name not in problem.X.slices:     # contact points of the joints (contact.points: kinematic)
+            continue
         assert np.allclose(problem.X.get_np(chi1, name), problem.X.get_np(rec.states[1], name), atol=1e-9), name
     assert problem.X.get_np(chi1, "f")[2].sum() == pytest.approx(problem.robot.mass * 9.81, rel=1e-6)
     with pytest.raises(WalkLogError, match="no cycle 2"):
