@@ -320,11 +320,11 @@ class DCCProblem:
         nu = ca.vertcat(v_B, omega_B, u_s)
         h_cmm = sym.centroidal_momentum(p_B, rho, s, nu)
         eq_interval = [h[3:6] - h_cmm[3:6]]                                                # (46)
+        p_B1, rho1, s1 = X.get(x_next, "p_B"), X.get(x_next, "rho"), X.get(x_next, "s")
+        feet1 = sym.feet(p_B1, rho1, s1)
         if self.foot_twist:     # the planar DCC (29)-(31), once per foot
-            feet_now = sym.feet(p_B, rho, s)
             for j, (foot, idx) in enumerate(self.feet_index.items()):
-                R_foot = feet_now[2 * j + 1]
-                R_next = sym.feet(X.get(x_next, "p_B"), X.get(x_next, "rho"), X.get(x_next, "s"))[2 * j + 1]
+                R_foot, R_next = feet[2 * j + 1], feet1[2 * j + 1]
                 turn = R_next @ R_foot.T                                                   # over the interval
                 yaw_rate = (turn[1, 0] - turn[0, 1]) / (2 * self.dt)                       # w_z dt = sin(yaw)
                 g, _, _ = foot_planar_dcc(self.prm, p[2, idx].T, p_dot[:, idx], yaw_rate, self.foot_radius[foot],
@@ -379,8 +379,7 @@ class DCCProblem:
         #      J_r^T J_r is its Gauss-Newton Hessian)
         fn = x_next
         p1 = p_end
-        h1, s1 = X.get(fn, "h"), X.get(fn, "s")
-        p_B1, rho1 = X.get(fn, "p_B"), X.get(fn, "rho")
+        h1 = X.get(fn, "h")
         target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
         xdot_ref, tr_c, tr_s = ref[4:7], ref[7], ref[8]
         R_ref = ca.reshape(ref[9:18], 3, 3)
@@ -410,7 +409,6 @@ class DCCProblem:
         else:   # (66) on the points' controls (their velocities, for kinematic points)
             planar_rate = p_dot if self.kinematic_points else u_p
             r_swing = ca.vertcat(*[(p[2, i] - tgt.swing_height) * planar_rate[0:2, i] for i in range(self.nc)])
-        feet1 = sym.feet(p_B1, rho1, s1)
         r_yaw = []
         for R in (feet1[1], feet1[3]):
             l_o, l_perp = R[0:2, 0], R[0:2, 1]

@@ -85,15 +85,15 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     loaded = f[2] > 1e-6
     down = loaded & (p[2] <= contact_height)
     f[:, loaded & ~down] = 0.0
+    if problem.kinematic_points and down.any() and p[2, down].mean() > ON_GROUND:
+        p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
+        return state_from_configuration(problem, p_B, rho_B, s, nu, f)
+    X.set_np(chi, "f", f)
     if problem.kinematic_points:
-        if down.any() and p[2, down].mean() > ON_GROUND:
-            p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
-        chi = state_from_configuration(problem, p_B, rho_B, s, nu, f)
         return chi
     p[2, down] = 0.0
     p[2] = np.maximum(p[2], 0.0)                                                          # (52)
     X.set_np(chi, "p", p)
-    X.set_np(chi, "f", f)
     return chi
 
 
