@@ -14,6 +14,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/plans", glob("config/plans/*.npz")),
         (f"share/{PACKAGE}/bags", [p for p in glob("bags/*") if not p.endswith("/")]),
     ],
     package_data={PACKAGE: ["py.typed"]},

@@ -128,7 +128,7 @@ dcc_planner:
       max_iterations: 1000
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
-      # Ipopt max_cpu_time of each warm-started solve and of each recovery attempt after a failed one: a receding-horizon cycle's budget [s]
+      # a warm cycle's budget: the warm-started solve, its retry and the recovery stop together after this wall time, and each solve at this CPU time; the cycle then publishes the previous plan or the standing reference [s]
       warm_max_cpu_time: 30.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
@@ -158,12 +158,18 @@ dcc_planner:
       tail_max_iterations: 100
       # initial guess of the first (cold) solve: the standing state at every knot with one foot's forces moved to the other, which breaks the left/right symmetry (no footstep position or timing is in it) (standing | unload-left | unload-right)
       first_guess: unload-left
+      # converged first plans from standing to warm-start the first solve from (plan_library.py): 'shipped' (the package's config/plans), a folder, or '' for none; an entry of another problem is never used, and without a match, or if its solve fails, the cold start runs
+      plan_library: shipped
       # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
       cold_start_relaxations: [3.0, 1.0]
       # the cold start's last try, after the configured continuation, a longer one and the mirrored guess have failed. Measured from standing, goal 1 m ahead: the three failed in restoration and this converged in 547 iterations (first, it left TALOS standing)
       cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
       # the normal complementarity variant whose cold plan starts the cold start of another configured variant (its continuation runs from that plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: from the unloaded-foot guess the classical variant stood for 5 s, from the DCC plan it reached the goal (dcc | hyperbolic | classical)
       cold_start_normal: dcc
+      # how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result outside solver.constraint_tolerance is solved again by Ipopt) (converged | rti)
+      mode: converged
+      # SQP steps of a warm cycle in solver.mode rti (full steps, piqp QPs, the exact Hessian regularised)
+      rti_steps: 5
       # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     walk:

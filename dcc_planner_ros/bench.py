@@ -122,6 +122,9 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
 PLANNER_CASES = {
     # name: settings changes against the robot's params file
     "exact Hessian (structured, compiled)": {"solver.hessian": "exact"},
+    "exact Hessian, no plan library (the first plan a cold start)": {"solver.hessian": "exact",
+                                                                     "solver.plan_library": ""},
+    "exact Hessian, bounded cycle (5 SQP steps)": {"solver.hessian": "exact", "solver.mode": "rti"},
     "exact Hessian, held shift (the last knot repeated)": {"solver.hessian": "exact", "solver.shift": "hold"},
     "exact Hessian, contact points as states (44)": {"solver.hessian": "exact", "contact.points": "states"},
     "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
@@ -163,6 +166,7 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
             "constraints": problem.N * problem.n_g_block,
             "startup_s": startup, "compile_s": CompileStats.compile_s,
             "cold_solve_s": rec.solve_time_s[0], "cold_iterations": rec.iterations[0],
+            "first_plan_s": rec.solve_time_s[0], "first_plan_attempts": rec.attempts[0],
             "warm_cycle_s": {"median": float(np.median(warm)), "p95": float(np.percentile(warm, 95))},
             "iterations_median": float(np.median(rec.iterations[1:] or rec.iterations)),
             "real_time_factor": float(np.median(warm)) / dt_adv,
@@ -280,8 +284,9 @@ def format_table(result: dict) -> str:
                              f"(converged {c['reference_cost']:.1f})  first control off by "
                              f"{c['first_control_difference']:.2f}  {c['status']}")
         elif "warm_cycle_s" in c:
-            lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  cold "
-                         f"{c['cold_solve_s']:6.1f} s ({c['cold_iterations']} it)  warm median "
+            start = "a shipped plan" if str(c["first_plan_attempts"][:1]).startswith("['library") else "cold"
+            lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  first plan "
+                         f"{c['first_plan_s']:6.1f} s ({c['cold_iterations']} it, {start})  warm median "
                          f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "
                          f"it {c['iterations_median']:.0f}  RTF {c['real_time_factor']:.1f}  "
                          f"{c['time_per_iteration_ms']:.0f} ms/it ({100 * c['function_time_share']:.0f} % in functions, "

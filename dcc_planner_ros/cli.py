@@ -207,6 +207,22 @@ def _ros_command(name: str, argv: list[str]) -> int:
     return mock_main(["dcc-planner-mock-robot", *argv])
 
 
+def cmd_plans(args) -> int:
+    from .plan_library import DIRECTIONS, PLANS_DIR
+    from .plan_library_build import build_plan_library
+    from .settings import load_robot_settings
+
+    settings = load_robot_settings(args.robot, args.params)
+    unknown = [d for d in args.direction or [] if d not in DIRECTIONS]
+    if unknown:
+        print(f"dcc-planner plans: unknown direction {unknown[0]!r} (one of {', '.join(DIRECTIONS)})", file=sys.stderr)
+        return 2
+    records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR)
+    if args.json:
+        Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
+    return 0 if any(r["kept"] for r in records) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcc-planner", description=(
         "Receding-horizon footstep and whole-body planning for humanoids with Dynamic "
@@ -267,6 +283,20 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--cycles", type=int, default=5, help="receding-horizon cycles per planner case (default 5)")
     b.add_argument("--robot", action="append", help="robot(s) to bench (default icub)")
     b.set_defaults(func=cmd_bench)
+
+    pl = sub.add_parser("plans", help="solve the shipped first plans from standing (config/plans), one per direction",
+                        description="Cold-starts the planner from standing towards a goal 1 m away in each "
+                                    "direction and keeps each converged plan that passes the walk's checks, "
+                                    "keyed by the problem's fingerprint; the node, walk and replay warm-start "
+                                    "their first solve from the nearest one.")
+    pl.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    pl.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    pl.add_argument("--direction", action="append",
+                    help="only this direction (repeatable): ahead, ahead-left, left, back-left, back, "
+                         "back-right, right, ahead-right (default: all)")
+    pl.add_argument("--out", help="folder to write to (default: the package's config/plans)")
+    pl.add_argument("--json", metavar="FILE", help="write one record per direction as JSON to FILE")
+    pl.set_defaults(func=cmd_plans)
 
     sub.add_parser("node", help="the planner node (also planner_node for ros2 run); takes --ros-args", add_help=False)
     sub.add_parser("mock-robot", help="a state publisher that integrates the planner's references; takes --ros-args",

@@ -99,7 +99,10 @@ class PlannerNode(Node):
         self.state = "building the problem"
         self.last_cycle: dict = {}
         self.cycles = 0
+        self.solving = False                       # whether the planning thread is inside a cycle's solve
         self._goal_changed = False
+        self._goal_received: float | None = None     # steady time of the newest goal without a plan yet
+        self.first_plan_after_goal_s: float | None = None
         self._last_state_stamp: int | None = None
         self.known_joints: set[str] | None = None      # the URDF's joints, once the model is loaded
         inputs = MutuallyExclusiveCallbackGroup()
@@ -185,6 +188,8 @@ class PlannerNode(Node):
         except InputError as e:
             return self._reject("goal_pose", e)
         with self._wake:
+            if self.goal != Goal(x, y, yaw):     # a new goal: the time to its first plan starts (steady clock)
+                self._goal_received = time.monotonic()
             self.goal = Goal(x, y, yaw)
             self._goal_changed = True
             self._wake.notify()
@@ -235,12 +240,20 @@ class PlannerNode(Node):
             self._last_state_stamp = stamp
             self.state = "planning"
             try:
-                result = self.core.cycle(joints, base, goal, stamp)
+                self.solving = True
+                try:
+                    result = self.core.cycle(joints, base, goal, stamp)
+                finally:
+                    self.solving = False
                 if self._stop.is_set():
                     break
                 self.cycles += 1
                 self.last_cycle = result.info
                 self.state = result.info["mode"]
+                if self._goal_received is not None and self.state == "planning":
+                    # from the goal's arrival to its first converged plan, published now
+                    self.first_plan_after_goal_s = round(time.monotonic() - self._goal_received, 3)
+                    self._goal_received = None
                 self._publish_plan(result.plan)
             except Exception as e:   # never let one cycle stop the planning thread
                 self.state = f"cycle error: {type(e).__name__}: {e}"
@@ -283,7 +296,8 @@ class PlannerNode(Node):
                 if self.input_errors.get(k, (None,))[0] == t:
                     self.input_errors[k] = (t, text, True)
         values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
-                  "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected, **info}
+                  "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected,
+                  "first_plan_after_goal_s": self.first_plan_after_goal_s, **info}
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self.get_clock().now().to_msg()

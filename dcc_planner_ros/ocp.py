@@ -165,8 +165,13 @@ class _AbortCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        abort = self.problem.abort
-        return [1 if abort is not None and abort.is_set() else 0]
+        abort, deadline = self.problem.abort, self.problem.deadline
+        stop = (abort is not None and abort.is_set()) or (deadline is not None and time.monotonic() > deadline)
+        return [1 if stop else 0]
+
+
+STOPPED = ("User_Requested_Stop", "Cycle_Budget_Exceeded")
+"""Statuses after which a cycle tries no more: the node is stopping, or the cycle's budget is spent."""
 
 
 # ============================================================================ the problem
@@ -177,6 +182,7 @@ class DCCProblem:
                  graph: str = "sx"):
         t_build = time.perf_counter()
         self.abort = None       # a threading.Event: set, it stops the solve in progress (node shutdown)
+        self.deadline = None    # time.monotonic() after which a solve stops: a warm cycle's wall-clock budget
         self.graph = graph
         self.robot, self.settings = robot, settings
         self.sym = symbolic or SymbolicModel(robot)
@@ -529,7 +535,7 @@ class DCCProblem:
             source = nlp
         self.compile_time_s = time.perf_counter() - t0
         self._source = source
-        self._solvers: dict[tuple[bool, bool], ca.Function] = {}
+        self._solvers: dict = {}     # (warm, budget) -> Ipopt; "rti" -> the bounded cycle
         self.solver = self.nlp_solver(warm=False, budget=False)
         self._bounds()
 
@@ -541,6 +547,19 @@ class DCCProblem:
             name = "dcc" + ("_warm" if key[0] else "") + ("_cycle" if budget else "")
             self._solvers[key] = ca.nlpsol(name, "ipopt", self._source, self.ipopt_options(*key))
         return self._solvers[key]
+
+    def rti_solver(self) -> ca.Function:
+        """The bounded cycle (``solver.mode: rti``): ``solver.rti_steps`` full SQP steps through the same
+        compiled functions, each QP solved by piqp on the exact Hessian regularised to be convex."""
+        if "rti" not in self._solvers:
+            from .structured_nlp import sqp_functions
+            jac_fg, hess_lag, _ = sqp_functions(self)
+            self._solvers["rti"] = ca.nlpsol("dcc_rti", "sqpmethod", self._source, {
+                "jac_fg": jac_fg, "hess_lag": hess_lag, "qpsol": "piqp", "convexify_strategy": "regularize",
+                "max_iter": self.settings.solver.rti_steps, "max_iter_ls": 0, "print_header": False,
+                "print_iteration": False, "print_status": False, "print_time": False, "calc_lam_p": False,
+                "error_on_fail": False, "qpsol_options": {"error_on_fail": False, "piqp": {"verbose": False}}})
+        return self._solvers["rti"]
 
     def ipopt_options(self, warm: bool, budget: bool) -> dict:
         """nlpsol's options of the Ipopt solver `nlp_solver` builds."""
@@ -685,7 +704,7 @@ class DCCProblem:
         the pieces held), and from there to the cycle's ``extra``.
         """
         T = self.tail_problem()
-        T.abort = self.abort
+        T.abort, T.deadline = self.abort, self.deadline
         tail_refs = dataclasses.replace(refs, relaxation=1.0)
         X, U = [sol.X[-1]], []
         spent_s, spent_it, held_count, worst = 0.0, 0, 0, 0.0
@@ -731,7 +750,7 @@ class DCCProblem:
         return args
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
-              shift_knots: int = 0, warm: bool = True, budget: bool = False) -> Solution:
+              shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
 
         With ``warm`` (and ``solver.warm_start``) Ipopt starts from the guess's multipliers too,
@@ -741,7 +760,8 @@ class DCCProblem:
         self.last_shift = {}
         args = self.solve_arguments(chi0, refs, guess, shift_knots)
         shift = self.last_shift      # the feasible tail's solve, part of the cycle's time
-        solver = self.nlp_solver(warm and guess is not None, budget)
+        rti = rti and guess is not None
+        solver = self.rti_solver() if rti else self.nlp_solver(warm and guess is not None, budget)
         t0 = time.perf_counter()
         res = solver(**args)
         dt = time.perf_counter() - t0 + shift.get("shift_time_s", 0.0)
@@ -750,9 +770,16 @@ class DCCProblem:
         g = np.asarray(res["g"]).ravel()
         viol = bound_violation(g, self.lbg, self.ubg)
         X, U = self.unpack(w)
+        success = bool(stats.get("success", False))
+        status = str(stats.get("return_status", ""))
+        if status == "User_Requested_Stop" and not (self.abort is not None and self.abort.is_set()):
+            status = "Cycle_Budget_Exceeded"
+        if rti:   # a bounded cycle succeeds when its plan is feasible, converged or not
+            viol = max(viol, bound_violation(w, args["lbx"], args["ubx"]))
+            success = bool(np.all(np.isfinite(w)) and viol <= self.settings.solver.constraint_tolerance)
         return Solution(w=w, lam_g=np.asarray(res["lam_g"]).ravel(), lam_x=np.asarray(res["lam_x"]).ravel(),
-                        X=X, U=U, success=bool(stats.get("success", False)),
-                        status=str(stats.get("return_status", "")), iterations=int(stats.get("iter_count", -1)),
+                        X=X, U=U, success=success,
+                        status=status, iterations=int(stats.get("iter_count", -1)),
                         solve_time_s=dt, cost=float(res["f"]), constraint_violation=viol,
                         # the compiled functions' share of the solve; the rest is Ipopt, mostly MUMPS
                         extra={"function_time_s": float(sum(v for k, v in stats.items()

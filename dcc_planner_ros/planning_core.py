@@ -47,6 +47,7 @@ class PlanningCore:
         if abort is not None:
             self.problem.abort = abort
         self.planner = RecedingHorizonPlanner(self.problem)
+        _ = self.planner.library      # the shipped first plans, loaded before the first goal arrives
         self.last_plan = None           # (X, U, stamp_ns) of the last converged solve
         self.failures = 0
         self.frame = settings.node.world_frame

@@ -10,14 +10,15 @@ the contact points at every knot, the complementarity and friction residuals).
 from __future__ import annotations
 
 import dataclasses
-
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from .complementarity import ComplementarityParameters, interval_normal_residual
-from .ocp import DCCProblem, References, Solution
+from .ocp import STOPPED, DCCProblem, References, Solution
+from .plan_library import PLANS_DIR, PlanLibrary
 from .robot_model import rotation_from_quat
 
 
@@ -66,6 +67,7 @@ class RecedingHorizonPlanner:
         self._since = 0       # knots elapsed since the start of the last converged plan
         self.prm = ComplementarityParameters.from_settings(self.settings.contact)
         self._seed: RecedingHorizonPlanner | None = None   # the cold start's seed variant (_seed_plan)
+        self._library: PlanLibrary | None = None           # the shipped first plans (plan_library), loaded once
 
     # ------------------------------------------------------------------ references
     def feet_yaw(self, chi: np.ndarray) -> float:
@@ -176,7 +178,7 @@ class RecedingHorizonPlanner:
             if guess_mode == "seed":
                 guess = self._seed_plan(chi, refs, attempts)
                 spent_s, spent_it = spent_s + guess.solve_time_s, spent_it + guess.iterations
-                if guess.status == "User_Requested_Stop":   # stopped (node shutdown): no more tries
+                if guess.status in STOPPED:   # stopped (node shutdown, or the budget spent): no more tries
                     sol = guess
                     break
                 if not guess.success:
@@ -186,7 +188,7 @@ class RecedingHorizonPlanner:
             sol = self._continuation(chi, refs, guess, warm=True, relaxations=relaxations)
             attempts.append(sol.status)
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
-            if sol.success or sol.status == "User_Requested_Stop":
+            if sol.success or sol.status in STOPPED:
                 break
         sol.solve_time_s, sol.iterations = spent_s, spent_it
         return sol
@@ -213,6 +215,28 @@ class RecedingHorizonPlanner:
         lam_g = np.concatenate([blocks, np.zeros((N, max(n_own - n_seed, 0)))], axis=1).ravel()
         return dataclasses.replace(sol, lam_g=lam_g)
 
+    @property
+    def library(self) -> PlanLibrary | None:
+        """The plan library of ``solver.plan_library`` for this problem (None without one)."""
+        folder = self.settings.solver.plan_library
+        if not folder:
+            return None
+        if self._library is None:
+            self._library = PlanLibrary(self.problem, PLANS_DIR if folder == "shipped" else folder)
+        return self._library
+
+    def _from_library(self, chi: np.ndarray, refs: References, attempts: list) -> Solution | None:
+        """The first solve warm-started from the nearest shipped plan (plan_library), or None without one."""
+        library = self.library
+        found = library.match(chi, refs, self.centroid(chi)) if library is not None else None
+        if found is None:
+            return None
+        entry, guess = found
+        sol = self.problem.solve(chi, refs, guess=guess, budget=True)
+        attempts.append(f"library {entry.name}: {sol.status}")
+        sol.extra["library_entry"] = entry.name
+        return sol
+
     def reset(self) -> None:
         """Forget the warm start: the next plan is a cold start."""
         self.previous = None
@@ -229,9 +253,10 @@ class RecedingHorizonPlanner:
         refs = self.references(chi, goal)
         advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
         if self.previous is not None:
-            self._since += advance
-            if self._since >= self.problem.N:
-                self.reset()   # the last converged plan is used up
+            # a plan used up (a cycle slower than the horizon, in real time) leaves the robot holding its
+            # last knot: the solve warm-starts from that knot held rather than cold (600 iterations and
+            # more, measured beside the mock robot in real time, where every cycle after a long one was cold)
+            self._since = min(self._since + advance, self.problem.N)
         attempts = []
         if self.previous is None:
             # the first plan keeps the current heading; the turn starts with the warm cycles
@@ -239,30 +264,53 @@ class RecedingHorizonPlanner:
             now = self.feet_yaw(chi)
             Rz = rotation_from_quat(np.array([math.cos(now / 2), 0, 0, math.sin(now / 2)]))
             refs.foot_yaw, refs.frame_rotation = now, Rz @ self._frame_standing
-            sol = self._cold_start(chi, refs, attempts)
-        else:
-            shift = self._since
-            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
-            attempts.append(sol.status)
-            if not sol.success and sol.status != "User_Requested_Stop":
-                w0 = sol.extra["start"]      # the same shifted plan (and feasible tail)
-                shifted = Solution.unsolved(w0, *self.problem.unpack(w0), np.zeros_like(self.previous.lam_g),
-                                            np.zeros_like(self.previous.lam_x), "shifted")
-                spent_s, spent_it = sol.solve_time_s, sol.iterations
-                sol = self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True)
-                attempts.append(sol.status)
-                if not sol.success and sol.status != "User_Requested_Stop" \
-                        and self.settings.solver.recovery == "cold-continuation":
-                    spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
-                    sol = self._continuation(chi, refs, shifted, warm=False, budget=True)
-                    attempts.append(sol.status)
+            sol = self._from_library(chi, refs, attempts)
+            if sol is None or (not sol.success and sol.status not in STOPPED):
+                spent_s, spent_it = (sol.solve_time_s, sol.iterations) if sol is not None else (0.0, 0)
+                sol = self._cold_start(chi, refs, attempts)
                 sol.solve_time_s += spent_s
                 sol.iterations += spent_it
+        else:
+            # the warm solve, its retries and the recovery share one wall-clock budget, so that a cycle
+            # ends (with the previous plan or the standing reference if it failed) within it
+            self.problem.deadline = time.monotonic() + self.settings.solver.warm_max_cpu_time
+            try:
+                sol = self._warm_cycle(chi, refs, attempts)
+            finally:
+                self.problem.deadline = None
         sol.extra["references"] = refs
         sol.extra["attempts"] = attempts
         if sol.success:
             self.previous = sol
             self._since = 0
+        return sol
+
+    def _warm_cycle(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
+        """The warm-started solve from the previous plan shifted, and its retries (see plan)."""
+        shift = self._since
+        sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True,
+                                 rti=self.settings.solver.mode == "rti")
+        attempts.append(sol.status)
+        if not sol.success and sol.status not in STOPPED and self.settings.solver.mode == "rti":
+            spent_s, spent_it = sol.solve_time_s, sol.iterations     # the bounded cycle left it infeasible
+            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
+            attempts.append(sol.status)
+            sol.solve_time_s += spent_s
+            sol.iterations += spent_it
+        if not sol.success and sol.status not in STOPPED:
+            w0 = sol.extra["start"]      # the same shifted plan (and feasible tail)
+            shifted = Solution.unsolved(w0, *self.problem.unpack(w0), np.zeros_like(self.previous.lam_g),
+                                        np.zeros_like(self.previous.lam_x), "shifted")
+            spent_s, spent_it = sol.solve_time_s, sol.iterations
+            sol = self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True)
+            attempts.append(sol.status)
+            if not sol.success and sol.status not in STOPPED \
+                    and self.settings.solver.recovery == "cold-continuation":
+                spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
+                sol = self._continuation(chi, refs, shifted, warm=False, budget=True)
+                attempts.append(sol.status)
+            sol.solve_time_s += spent_s
+            sol.iterations += spent_it
         return sol
 
     # ------------------------------------------------------------------ independent checks

@@ -229,8 +229,9 @@ class SolverSettings:
     max_iterations: int = param(1000, "Ipopt max_iter per solve (a cold start from standing takes 850-2300)",
                                 lo=1, hi=100000)
     max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
-    warm_max_cpu_time: float = param(30.0, "Ipopt max_cpu_time of each warm-started solve and of each "
-                                     "recovery attempt after a failed one: a receding-horizon cycle's budget",
+    warm_max_cpu_time: float = param(30.0, "a warm cycle's budget: the warm-started solve, its retry and the "
+                                     "recovery stop together after this wall time, and each solve at this CPU "
+                                     "time; the cycle then publishes the previous plan or the standing reference",
                                      unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
@@ -257,6 +258,10 @@ class SolverSettings:
                              "at every knot with one foot's forces moved to the other, which breaks the "
                              "left/right symmetry (no footstep position or timing is in it)",
                              choices=("standing", "unload-left", "unload-right"))
+    plan_library: str = param("shipped", "converged first plans from standing to warm-start the first solve "
+                              "from (plan_library.py): 'shipped' (the package's config/plans), a folder, or '' "
+                              "for none; an entry of another problem is never used, and without a match, or "
+                              "if its solve fails, the cold start runs")
     cold_start_relaxations: list = param([3.0, 1.0], "the cold solve is a continuation: solved with "
                                          "the complementarity relaxations scaled by each factor in turn, "
                                          "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
@@ -270,6 +275,11 @@ class SolverSettings:
                                    "plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: "
                                    "from the unloaded-foot guess the classical variant stood for 5 s, from "
                                    "the DCC plan it reached the goal", choices=("dcc", "hyperbolic", "classical"))
+    mode: str = param("converged", "how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a "
+                      "bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result "
+                      "outside solver.constraint_tolerance is solved again by Ipopt)", choices=("converged", "rti"))
+    rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps, piqp QPs, the exact "
+                           "Hessian regularised)", lo=1, hi=100)
     recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
                           "plan without multipliers: none, or the cold start's continuation from the "
                           "shifted plan", choices=("none", "cold-continuation"))

@@ -28,6 +28,7 @@ from .planner_state import standing_state
 from .receding_horizon import Goal, RecedingHorizonPlanner
 from .robot_model import RobotModel
 from .settings import Settings
+from .structured_nlp import sqp_functions
 
 
 def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
@@ -54,23 +55,6 @@ def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
 def _violation(problem: DCCProblem, args: dict, w: np.ndarray, g: np.ndarray) -> float:
     """The largest violation of a bound of g or of x."""
     return max(bound_violation(g, args["lbg"], args["ubg"]), bound_violation(w, args["lbx"], args["ubx"]))
-
-
-def _library_functions(problem: DCCProblem, n_p: int):
-    """f and g, their first derivatives and the Lagrangian's Hessian, from the compiled library."""
-    lib = problem._source
-    n_g = len(problem.lbg)
-    x, p = ca.MX.sym("x", problem.n_w), ca.MX.sym("p", n_p)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
-    f, g = ca.external("nlp", lib)(x, p)
-    _, grad_f = ca.external("nlp_grad_f", lib)(x, p)
-    _, jac_g = ca.external("nlp_jac_g", lib)(x, p)
-    hess = ca.triu2symm(ca.external("nlp_hess_l", lib)(x, p, lam_f, lam_g))
-    jac_fg = ca.Function("jac_fg", [x, p], [f, grad_f, g, jac_g], ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
-    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
-                           ["hess_gamma_x_x"])
-    fg = ca.Function("fg", [x, p], [f, g])
-    return jac_fg, hess_lag, fg
 
 
 def _fatrop_problem(problem: DCCProblem, args: dict):
@@ -134,7 +118,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     t0 = time.perf_counter()
     problem, args, cold = warm_start_point(settings)
     point_s = time.perf_counter() - t0
-    jac_fg, hess_lag, fg = _library_functions(problem, len(args["p"]))
+    jac_fg, hess_lag, fg = sqp_functions(problem)
     nx, nu = problem.nx, problem.nu
     advance_s = settings.walk.advance_knots * problem.dt
     first_control = slice(nx, nx + nu)

@@ -113,3 +113,20 @@ def compiled_nlp_library(problem, hessian: str) -> str:
     compiled = compile_functions(funcs, f"dcc_nlp_{hessian.replace('-', '_')}", opt="-O1",
                                  return_path=True)
     return compiled
+
+
+def sqp_functions(problem) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(jac_fg, hess_lag, fg) from the problem's compiled library, as ``sqpmethod`` takes them: f, its
+    gradient, g and its Jacobian; the Lagrangian's Hessian (symmetric); f and g."""
+    from .ocp import N_REFERENCE
+    lib = problem._source
+    x, p = ca.MX.sym("x", problem.n_w), ca.MX.sym("p", N_REFERENCE)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(problem.lbg))
+    f, g = ca.external("nlp", lib)(x, p)
+    _, grad_f = ca.external("nlp_grad_f", lib)(x, p)
+    _, jac_g = ca.external("nlp_jac_g", lib)(x, p)
+    hess = ca.triu2symm(ca.external("nlp_hess_l", lib)(x, p, lam_f, lam_g))
+    jac_fg = ca.Function("jac_fg", [x, p], [f, grad_f, g, jac_g], ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+    hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                           ["hess_gamma_x_x"])
+    return jac_fg, hess_lag, ca.Function("fg", [x, p], [f, g])

@@ -84,6 +84,7 @@ class WalkRecord:
     checks: list = field(default_factory=list)
     plans: list = field(default_factory=list)
     success: list = field(default_factory=list)            # whether each cycle's solve converged
+    attempts: list = field(default_factory=list)           # each cycle's solves, in order (receding_horizon)
 
 
 def plan_check_maxima(checks: list) -> dict:
@@ -278,6 +279,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.status.append(sol.status)
         rec.checks.append(check)
         rec.success.append(sol.success)
+        rec.attempts.append(list(sol.extra.get("attempts", [])))
         rec.plans.append(sol.X)
         chi = robot.chi if committed is None else robot.follow(committed, advance, start=offset)
         t += advance * problem.dt
@@ -322,6 +324,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
         "start": start,
+        # the first plan: from a shipped plan (plan_library) or the cold start, and what it took
+        "first_plan_s": rec.solve_time_s[0] if rec.solve_time_s else None,
+        "first_plan_attempts": rec.attempts[0] if rec.attempts else [],
     }
     if walk_log is not None:
         walk_log.close()

@@ -107,7 +107,7 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     while planner.goal is None and time.monotonic() - t0 < 30:
         goal_pub.publish(goal())
         time.sleep(0.2)
-    while planner.state != "planning" and time.monotonic() - t0 < 60:   # the cold solve has begun
+    while planner.state != "planning" and time.monotonic() - t0 < 60:   # the first solve has begun
         time.sleep(0.05)
     valid_goal = planner.goal
     rss0, max_pending = _rss_mb(), 0
@@ -160,24 +160,28 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     def named(words):
         return any(words in m.status[0].message for m in list(outputs["dcc_planner/status"]))
 
+    solving = []                   # whether a solve was under way, sampled through the load
     for pub, kinds in ((js_pub, bad_js), (odom_pub, bad_odom)):
         for make, words in kinds:
             t_kind = time.monotonic()
             while not named(words) and time.monotonic() - t_kind < 10.0:
                 pub.publish(make())
+                solving.append(planner.solving)
                 time.sleep(0.1)
     goal_pub.publish(goal(frame="map"))
     time.sleep(0.3)
     t_load = time.monotonic()
     while time.monotonic() - t_load < 6.0:
         max_pending = max(max_pending, planner.log.pending())
+        solving.append(planner.solving)
         time.sleep(0.01)
     rss1 = _rss_mb()
     rate["paused"] = True          # the load stops: once DDS has delivered, the kept state is the last one sent
     time.sleep(1.0)
     newest_kept = planner.joints.stamp_ns == last_stamp["ns"]
     rate["paused"] = False
-    during_solve = planner.cycles == 0
+    # the first plan comes from a shipped plan within a second; the warm cycles after it take seconds each
+    during_solve = sum(solving) >= 0.5 * len(solving)
     rate["hz"] = 100.0
     # each phase has its own deadline: the cold solve took 185 s (1119 iterations) on a loaded machine
     # sharing its 2 cores with three walks, where 60-130 s is usual
@@ -219,7 +223,7 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     assert f"{expected}: " in texts, "the failed solve is flagged in the status"
     assert cycles >= 4, f"the node kept planning ({cycles} cycles)"
     # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
-    assert during_solve, "the load ran during the cold solve"
+    assert during_solve, f"the load ran while no solve was under way ({sum(solving)} of {len(solving)} samples)"
     assert newest_kept, "the kept state is the newest one sent"
     assert received["joint_states"] > 0.5 * published["joint_states"]
     assert rss1 - rss0 < 50.0, f"memory grew {rss1 - rss0:.1f} MB"

@@ -59,7 +59,7 @@ def test_sigint_during_a_solve_stops_the_solve_joins_the_thread_and_finishes_the
             g.pose.position.x, g.pose.orientation.w = 1.0, 1.0
             pub.publish(g)
             time.sleep(0.5)
-        time.sleep(4.0)                            # the cold solve (about 30 s) is under way
+        time.sleep(4.0)                            # a solve is under way (the warm cycles take seconds)
         stopped = time.monotonic()
         node.send_signal(signal.SIGINT)
         out, _ = node.communicate(timeout=60)

@@ -96,7 +96,7 @@ SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_err
 
 def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     """Two closed-loop cycles: every summary field of interfaces.md, and the figure."""
-    settings = icub_settings.replace(**{"walk.max_cycles": 2, "solver.max_iterations": 40})
+    settings = icub_settings.replace(**{"walk.max_cycles": 2, "solver.max_iterations": 1, "solver.plan_library": ""})
     problem = DCCProblem(problem.robot, settings, problem.sym)
     summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None,
                             problem=problem)
@@ -125,7 +125,7 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
     with open(log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == sum(counts.values())
     # the state read back from the log, as the node would estimate it from those messages, is the
-    # walk's own: the robot held its standing state (both cold solves stopped at 40 iterations), so
+    # walk's own: the robot held its standing state (both cold solves stopped after one iteration), so
     # its logged velocities are zero and h = CMM nu = 0 (eq. 46), and its forces carry the weight
     assert not any(rec.success)
     chi1, cycle = state_from_walk_log(problem, log, None)
@@ -170,7 +170,7 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
 def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
     """Every solve stopped after one iteration fails: the walk stops after walk.max_failed_cycles."""
     settings = icub_settings.replace(**{"walk.max_cycles": 6, "walk.max_failed_cycles": 2,
-                                        "solver.max_iterations": 1})
+                                        "solver.max_iterations": 1, "solver.plan_library": ""})
     lines = []
     summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lines.append,
                             problem=DCCProblem(problem.robot, settings, problem.sym), log=False)

@@ -5,7 +5,7 @@ import textwrap
 import pytest
 
 from dcc_planner_ros.settings import (PARAMETERS, Settings, SettingsError, flatten, load_settings,
-                                      robot_config_path, settings_from_flat)
+                                      robot_config_path, settings_from_flat, to_commented_params_yaml)
 
 
 def write(tmp_path, body: str, name="bad.yaml"):
@@ -15,14 +15,23 @@ def write(tmp_path, body: str, name="bad.yaml"):
 
 
 @pytest.mark.parametrize("robot", ["icub", "talos"])
-def test_shipped_configs_load_and_name_every_parameter(robot):
+def test_shipped_configs_are_the_schema_written_out(robot):
+    """Each shipped params file is exactly what the schema writes for its values: every parameter
+    under its group, with the schema's description and unit above it (a missing, misplaced or
+    stale-commented parameter fails)."""
     path = robot_config_path(robot)
     s = load_settings(path)
     assert s.robot.name == robot
     text = path.read_text()
-    for name in PARAMETERS:  # each parameter is written out, with its meaning in a comment
-        leaf = name.split(".")[-1]
-        assert f"{leaf}:" in text, name
+    header = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        header.append(line[2:] if line.startswith("# ") else "")
+    assert text == to_commented_params_yaml(s, "\n".join(header)), \
+        f"config/{robot}.yaml differs from the schema: regenerate it with settings.to_commented_params_yaml"
+    assert len(PARAMETERS) == sum(1 for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")
+                                  and not line.rstrip().endswith(":"))
     assert len(s.robot.posture) == len(s.robot.joints)
 
 

@@ -1,0 +1,161 @@
+"""Converged first plans shipped with the package, so that the first plan after start is a warm solve.
+
+The cold start (receding_horizon's continuation from the unloaded-foot guess) takes 600-1000 Ipopt
+iterations, 25-50 s on a 2-core machine, while the robot gets nothing. From standing, the first
+plan depends on the goal only through its direction: the cold start keeps the feet's heading, and
+beyond ``targets.settle_distance`` the references (57)-(62) are the same for every distance. So a
+few converged plans from standing, one per direction, cover every far goal of a robot that stands
+where it started. An entry holds the standing state it was solved from, the references, and the
+converged primal and dual point.
+
+An entry is used only for the problem it was solved for: it carries the problem's
+:func:`problem_fingerprint`, a hash of the NLP's constraint and cost values at fixed points and of
+its bounds, which any change of the robot model, of the formulation, of a weight or of a bound
+changes. A changed config finds no entry and falls back to the cold start. The plans are
+translation-invariant on flat ground, so an entry also serves a robot standing elsewhere with the
+same heading; the first cycle warm-starts from it after the state is matched (the entry's first
+knot replaced by the estimate).
+
+``dcc-planner plans --robot NAME`` builds the entries (``config/plans/``); a test checks that the
+shipped ones match the shipped configs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .ocp import GRAVITY, REF_RELAXATION, DCCProblem, References, Solution
+from .planner_state import standing_state
+from .settings import CONFIG_DIR
+
+PLANS_DIR = CONFIG_DIR / "plans"
+"""Where the shipped plans are (package data beside the params files)."""
+
+# the directions of the shipped plans, counter-clockwise from the robot's heading [rad]
+DIRECTIONS = {"ahead": 0.0, "ahead-left": math.pi / 4, "left": math.pi / 2, "back-left": 3 * math.pi / 4,
+              "back": math.pi, "back-right": -3 * math.pi / 4, "right": -math.pi / 2,
+              "ahead-right": -math.pi / 4}
+GOAL_DISTANCE = 1.0
+"""How far each shipped plan's goal is [m]: beyond the settle and slow-down distances."""
+
+STATE_TOLERANCE = 0.05
+"""Largest difference of the estimate from an entry's state (m, rad, and forces in units of m|g|)."""
+REFERENCE_TOLERANCE = 0.4
+"""Largest difference of the references' vectors (the direction's cosine and sine, the CoM
+velocity, the centroid target relative to the centroid): the nearest of 8 directions is within it."""
+
+
+def problem_fingerprint(problem: DCCProblem) -> str:
+    """A hash of what the NLP computes: each interval's constraints and cost at fixed points near the
+    standing state, the bounds of the states, controls and constraints, and the horizon."""
+    rng = np.random.default_rng(18)
+    chi = standing_state(problem)
+    ref = References(centroid_target=np.array([0.1, 0.02]), foot_yaw=0.05, com_velocity=np.array([0.1, 0.01, 0.0]),
+                     travel_yaw=0.1, frame_rotation=np.eye(3), settle=0.3).vector()
+    values = [np.array([problem.N, problem.dt, problem.nx, problem.nu, problem.n_g_block], dtype=float)]
+    for k in range(problem.N):
+        x = chi + 1e-2 * rng.standard_normal(problem.nx)
+        x1 = chi + 1e-2 * rng.standard_normal(problem.nx)
+        u = 1e-1 * rng.standard_normal(problem.nu)
+        g, cost = problem.interval(x, u, x1, ref, problem.frame_weights[k])
+        values += [np.asarray(g).ravel(), np.asarray(cost).ravel()]
+    values += [problem.x_lb, problem.x_ub, problem.u_lb, problem.u_ub, problem.g_block_lb, problem.g_block_ub]
+    v = np.concatenate(values)
+    v = np.where(np.isfinite(v), v, np.sign(v) * 1e300)
+    v = np.where(np.abs(v) < 1e-9, 0.0, v) + 0.0          # no sign or noise of zeros
+    text = ",".join(np.format_float_scientific(x, precision=6) for x in v)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class Entry:
+    """One converged first plan from standing."""
+
+    name: str
+    fingerprint: str
+    chi: np.ndarray          # the state it was solved from
+    references: np.ndarray   # References.vector() of its solve
+    centroid: np.ndarray     # (x, y) of the mean contact point at chi
+    w: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    iterations: int          # what its cold start took
+    solve_time_s: float
+
+    def save(self, path: Path) -> None:
+        np.savez_compressed(path, name=self.name, fingerprint=self.fingerprint, chi=self.chi,
+                            references=self.references, centroid=self.centroid, w=self.w, lam_g=self.lam_g,
+                            lam_x=self.lam_x, iterations=self.iterations, solve_time_s=self.solve_time_s)
+
+    @classmethod
+    def load(cls, path: Path) -> "Entry":
+        with np.load(path) as d:
+            return cls(name=str(d["name"]), fingerprint=str(d["fingerprint"]), chi=d["chi"],
+                       references=d["references"], centroid=d["centroid"], w=d["w"], lam_g=d["lam_g"],
+                       lam_x=d["lam_x"], iterations=int(d["iterations"]), solve_time_s=float(d["solve_time_s"]))
+
+
+def _relative_references(vector: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+    """The references with the centroid target relative to the centroid, without the relaxation."""
+    v = np.array(vector, dtype=float)
+    v[:2] -= centroid
+    return np.delete(v, REF_RELAXATION)
+
+
+class PlanLibrary:
+    """The entries of one folder that belong to one problem."""
+
+    def __init__(self, problem: DCCProblem, folder: Path | str = PLANS_DIR):
+        self.problem = problem
+        self.folder = Path(folder)
+        self.fingerprint = problem_fingerprint(problem)
+        self.entries = []
+        for path in sorted(self.folder.glob("*.npz")) if self.folder.is_dir() else []:
+            entry = Entry.load(path)
+            if entry.fingerprint == self.fingerprint and entry.w.shape == (problem.n_w,):
+                self.entries.append(entry)
+
+    def _translated(self, entry: Entry, d: np.ndarray) -> np.ndarray:
+        """The entry's state or plan moved by d (x, y) on the ground."""
+        P = self.problem
+        names = ["com", "p_B"] + ([] if P.kinematic_points else ["p"])
+        step = P.nx + P.nu
+        w = entry.w.copy()
+        for k in range(P.N + 1):
+            block = w[k * step:k * step + P.nx]
+            for name in names:
+                value = P.X.get_np(block, name).copy()
+                value[:2] = value[:2] + (d[:, None] if value.ndim == 2 else d)
+                P.X.set_np(block, name, value)
+        return w
+
+    def state_distance(self, entry: Entry, chi: np.ndarray, centroid: np.ndarray) -> float:
+        """The largest difference of chi from the entry's state moved under it, forces in units of m|g|."""
+        P = self.problem
+        d = centroid - entry.centroid
+        ref = self._translated(entry, d)[:P.nx]
+        diff = np.abs(chi - ref)
+        scale = np.ones(P.nx)
+        scale[P.X.slices["f"]] = 1.0 / (P.robot.mass * np.linalg.norm(GRAVITY))
+        return float(np.max(diff * scale))
+
+    def match(self, chi: np.ndarray, refs: References, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
+        """The nearest entry for a solve from chi with refs, as a guess moved under the robot, or None."""
+        best, best_d = None, math.inf
+        rel = _relative_references(refs.vector(), centroid)
+        for entry in self.entries:
+            if self.state_distance(entry, chi, centroid) > STATE_TOLERANCE:
+                continue
+            d = float(np.max(np.abs(rel - _relative_references(entry.references, entry.centroid))))
+            if d <= REFERENCE_TOLERANCE and d < best_d:
+                best, best_d = entry, d
+        if best is None:
+            return None
+        w = self._translated(best, centroid - best.centroid)
+        X, U = self.problem.unpack(w)
+        return best, Solution.unsolved(w, X, U, best.lam_g.copy(), best.lam_x.copy(), f"library {best.name}")

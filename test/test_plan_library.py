@@ -1,0 +1,73 @@
+"""The shipped first plans (plan_library): they belong to the shipped configs, a changed problem never
+uses them, and the first plan warm-started from one is a converged, physical plan that steps."""
+
+import numpy as np
+import pytest
+
+from dcc_planner_ros.ocp import GRAVITY, DCCProblem
+from dcc_planner_ros.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
+from dcc_planner_ros.planner_state import standing_state
+from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner
+from dcc_planner_ros.settings import load_robot_settings
+
+REBUILD = "rebuild them with `dcc-planner plans --robot {robot}` (the problem changed)"
+
+
+@pytest.mark.parametrize("robot", ["icub"])
+def test_the_shipped_plans_belong_to_the_shipped_config(robot, icub_problem):
+    library = PlanLibrary(icub_problem, PLANS_DIR)
+    names = {e.name for e in library.entries}
+    assert "ahead" in names, f"no shipped plan matches config/{robot}.yaml's problem: " + REBUILD.format(robot=robot)
+
+
+def test_the_fingerprint_changes_with_the_problem_and_not_with_the_solver(icub, icub_settings, icub_symbolic):
+    # the whole-horizon CasADi graph, two knots: nothing to compile
+    small = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi"})
+    base = problem_fingerprint(DCCProblem(icub, small, icub_symbolic))
+    for change in ({"weights.swing": 2 * small.weights.swing}, {"contact.friction_coefficient": 0.5},
+                   {"limits.max_joint_velocity": 1.5}, {"horizon.dt": 0.05}):
+        other = problem_fingerprint(DCCProblem(icub, small.replace(**change), icub_symbolic))
+        assert other != base, f"{change} left the fingerprint unchanged"
+    same = small.replace(**{"solver.tolerance": 1e-6, "solver.warm_start_mu": 1e-2, "walk.max_cycles": 3})
+    assert problem_fingerprint(DCCProblem(icub, same, icub_symbolic)) == base
+
+
+def test_a_state_far_from_standing_or_another_heading_finds_no_plan(icub_problem):
+    library = PlanLibrary(icub_problem, PLANS_DIR)
+    planner = RecedingHorizonPlanner(icub_problem)
+    goal = Goal(1.0, 0.0, 0.0)
+    crouched = standing_state(icub_problem)
+    s = icub_problem.X.slices["s"]
+    crouched[s] += 0.2
+    turned = standing_state(icub_problem, yaw=0.5)
+    for chi in (crouched, turned):
+        assert library.match(chi, planner.references(chi, goal), planner.centroid(chi)) is None
+
+
+def test_the_first_plan_from_a_shipped_plan_converges_balances_and_steps(icub_problem):
+    """From standing 0.4 m aside of where the shipped plans were solved, goal 1 m ahead: the first
+    solve starts from the shipped plan moved under the robot, and its plan is physics."""
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    chi = standing_state(P, xy=(0.4, -0.2))
+    c = planner.centroid(chi)
+    sol = planner.plan(chi, Goal(c[0] + 1.0, c[1], 0.0))
+    assert sol.success, sol.extra["attempts"]
+    assert sol.extra["attempts"][0] == "library ahead: Solve_Succeeded"
+    entry = next(e for e in planner.library.entries if e.name == "ahead")
+    assert sol.iterations < entry.iterations / 10, "a warm solve, not a cold start's continuation"
+    # the initial state's forces balance gravity (39 at rest), and the plan's checks hold at every knot
+    f0 = P.X.get_np(sol.X[0], "f")
+    assert f0.sum(axis=1) == pytest.approx(-P.robot.mass * GRAVITY, abs=1e-6 * P.robot.mass * 9.81)
+    check = planner.check(sol)
+    assert check.max_complementarity_residual <= 1e-3
+    assert check.max_com_consistency_error <= 1e-4
+    assert check.max_friction_violation <= 1e-6
+    assert check.max_loaded_slip_speed <= 0.01
+    # it steps: a foot leaves the ground unloaded within the horizon, and the plan moves towards the goal
+    heights = P.points(sol.X)[:, 2, :]
+    forces = np.stack([P.X.get_np(x, "f")[2] for x in sol.X])
+    lifted = heights > 0.01
+    assert lifted.any(), "no contact point leaves the ground"
+    assert np.all(forces[lifted] <= 1.0), "a point carries force off the ground"
+    assert P.X.get_np(sol.X[-1], "com")[0] > P.X.get_np(sol.X[0], "com")[0] + 0.02
