@@ -38,10 +38,7 @@ def compiler() -> str | None:
 class CompileStats:
     """Time spent generating and compiling (reported apart from cycle times)."""
 
-    generate_s = 0.0
     compile_s = 0.0
-    cache_hits = 0
-    compiled = 0
 
 
 def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
@@ -53,7 +50,6 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler found (set CC or install gcc)")
-    t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         for f in functions:
@@ -61,13 +57,10 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
         src = Path(tmp) / f"{name}.c"
         gen.generate(str(Path(tmp)) + os.sep)
         code = src.read_text()
-    CompileStats.generate_s += time.perf_counter() - t0
     cmd = [cc, opt, "-fPIC", "-shared", "-march=native"]
     key = hashlib.sha256((code + " ".join(cmd) + ca.__version__).encode()).hexdigest()[:20]
     lib = cache_dir() / f"{name}_{key}.so"
-    if lib.is_file():
-        CompileStats.cache_hits += 1
-    else:
+    if not lib.is_file():
         t1 = time.perf_counter()
         work = cache_dir() / f".{name}_{key}_{os.getpid()}"
         work.mkdir(exist_ok=True)
@@ -80,7 +73,6 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
         os.replace(out, lib)  # atomic: concurrent builders never see a half-written library
         shutil.rmtree(work, ignore_errors=True)
         CompileStats.compile_s += time.perf_counter() - t1
-        CompileStats.compiled += 1
         if verbose:
             print(f"compiled {name} in {time.perf_counter() - t1:.1f} s -> {lib}")
     if return_path:

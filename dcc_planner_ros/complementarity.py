@@ -13,13 +13,9 @@ point, so that a sloped or stepped plane can replace the flat default.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
-
 import casadi as ca
 import numpy as np
 
-NormalKind = Literal["dcc", "hyperbolic", "classical"]
-PlanarKind = Literal["tanh", "relaxed"]
 NORMAL_KINDS: tuple[str, ...] = ("dcc", "hyperbolic", "classical")
 PLANAR_KINDS: tuple[str, ...] = ("tanh", "relaxed")
 
@@ -35,10 +31,6 @@ class Terrain:
     def normal(self, p):
         """n(p): the ground's unit normal at the point."""
         return ca.DM([0.0, 0.0, 1.0])
-
-    def tangents(self, p):
-        """t(p) = [e1 e2]: the ground's tangent directions (3 x 2)."""
-        return ca.DM([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
 
 
 FLAT = Terrain()

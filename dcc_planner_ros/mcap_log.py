@@ -30,7 +30,6 @@ from mcap.writer import CompressionType, Writer
 ROS_DISTRO = "jazzy"
 BAG_VERSION = 9                      # rosbag2's metadata version in Jazzy
 _INF = {"sec": 2147483647, "nsec": 4294967295}   # rmw's "infinite" duration, as rosbag2 stores it
-_ZERO = {"sec": 0, "nsec": 0}
 
 
 def qos_profile(kind: str, depth: int = 10) -> dict:
@@ -150,12 +149,15 @@ def serialize(msg) -> bytes:
 class McapLog:
     """Every message handed to it, in a rosbag2 MCAP file, written off the caller's thread.
 
-    ``write`` only queues. ``close`` (also on ``with`` exit) drains the queue and finishes
-    the file: the summary, the indexes and the ``rosbag2`` metadata record.
+    ``write`` only queues. The queue holds at most ``max_pending`` messages: past that, ``write``
+    waits for the log's thread rather than grow without bound or drop a message (the node's
+    callbacks then take fewer messages, and DDS's bounded queues drop the rest, unlogged because
+    untaken). ``close`` (also on ``with`` exit) drains the queue and finishes the file: the summary,
+    the indexes and the ``rosbag2`` metadata record.
     """
 
     def __init__(self, path: str | Path, flush_period_s: float = 0.5, chunk_size: int = 1 << 20,
-                 compression: str = "zstd"):
+                 compression: str = "zstd", max_pending: int = 10_000):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.flush_period_s = flush_period_s
@@ -165,7 +167,7 @@ class McapLog:
         self._writer.start(profile="ros2", library="dcc_planner_ros")
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._queue: queue.Queue = queue.Queue(maxsize=max_pending)
         self._start_ns: int | None = None
         self._end_ns = 0
         self._lock = threading.Lock()

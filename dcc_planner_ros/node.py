@@ -94,6 +94,8 @@ class PlannerNode(Node):
         # kind of rejection (its text, numbers masked) -> (when last seen (monotonic), its latest text,
         # whether a status has shown it): a stream of stale states, each a different age, is one kind
         self.input_errors: dict[str, tuple[float, str, bool]] = {}
+        self._errors_lock = threading.Lock()        # input_errors: written by the callbacks and the planning
+                                                    # thread, read and marked by the status timer
         self.received: dict[str, int] = {}          # messages taken per input topic
         self.rejected = 0
         self.state = "building the problem"
@@ -136,7 +138,8 @@ class PlannerNode(Node):
         self.get_logger().warning(f"{topic} rejected: {err}", throttle_duration_sec=2.0)
 
     def _note_input_error(self, text: str) -> None:
-        self.input_errors[_NUMBER.sub("#", text)] = (time.monotonic(), text, False)
+        with self._errors_lock:
+            self.input_errors[_NUMBER.sub("#", text)] = (time.monotonic(), text, False)
 
     def _check_time(self, topic: str, stamp_ns: int, previous: int | None) -> None:
         max_age = self.settings.node.max_state_age
@@ -284,17 +287,18 @@ class PlannerNode(Node):
         window = max(2.0, 2 * self.settings.node.status_period)
         now = time.monotonic()
         # (one not shown yet is kept however long the executor or this thread was held up)
-        errors = list(self.input_errors.items())
-        recent = sorted((t, k, text) for k, (t, text, shown) in errors if now - t <= window or not shown)
-        for k, (t, _, shown) in errors:
-            if now - t > window and shown:
-                self.input_errors.pop(k, None)
-        if recent:
-            st.level = max(st.level, DiagnosticStatus.WARN)
-            st.message += "; rejected input: " + "; ".join(text for _, _, text in list(reversed(recent))[:16])
+        with self._errors_lock:
+            errors = list(self.input_errors.items())
+            recent = sorted((t, k, text) for k, (t, text, shown) in errors if now - t <= window or not shown)
+            for k, (t, _, shown) in errors:
+                if now - t > window and shown:
+                    self.input_errors.pop(k, None)
             for t, k, text in recent[-16:]:
                 if self.input_errors.get(k, (None,))[0] == t:
                     self.input_errors[k] = (t, text, True)
+        if recent:
+            st.level = max(st.level, DiagnosticStatus.WARN)
+            st.message += "; rejected input: " + "; ".join(text for _, _, text in list(reversed(recent))[:16])
         values = {"robot": self.settings.robot.name, "complementarity": self.settings.contact.normal,
                   "state": self.state, "cycles": self.cycles, "rejected_inputs": self.rejected,
                   "first_plan_after_goal_s": self.first_plan_after_goal_s, **info}

@@ -178,12 +178,10 @@ STOPPED = ("User_Requested_Stop", "Cycle_Budget_Exceeded")
 class DCCProblem:
     """The NLP of eq. (69)-(76), built once; ``solve`` takes the initial state and references."""
 
-    def __init__(self, robot: RobotModel, settings: Settings, symbolic: SymbolicModel | None = None,
-                 graph: str = "sx"):
+    def __init__(self, robot: RobotModel, settings: Settings, symbolic: SymbolicModel | None = None):
         t_build = time.perf_counter()
         self.abort = None       # a threading.Event: set, it stops the solve in progress (node shutdown)
         self.deadline = None    # time.monotonic() after which a solve stops: a warm cycle's wall-clock budget
-        self.graph = graph
         self.robot, self.settings = robot, settings
         self.sym = symbolic or SymbolicModel(robot)
         self.N, self.dt = settings.horizon.knots, settings.horizon.dt
@@ -484,26 +482,6 @@ class DCCProblem:
         w_frame[-1, 1] = self.settings.weights.terminal_capture
         w_frame[-1, 2] = 1.0
         self.frame_weights = w_frame
-        if self.graph == "sx":
-            # one SX expression graph for the whole horizon: fastest to evaluate in CasADi's VM
-            w = ca.SX.sym("w", self.n_w)
-            ref = ca.SX.sym("ref", N_REFERENCE)
-            gs, cost = [], 0
-            for k in range(N):
-                o = k * step
-                gk, ck = self.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], ref, w_frame[k])
-                gs.append(gk)
-                cost += ck
-        else:
-            # an MX graph calling one mapped SX function: derivatives exist once per interval
-            w = ca.MX.sym("w", self.n_w)
-            ref = ca.MX.sym("ref", N_REFERENCE)
-            blocks = ca.reshape(w[:N * step], step, N)
-            Xk1 = ca.horzcat(blocks[:nx, 1:], w[N * step:])
-            G, C = self.interval.map(N, "serial")(blocks[:nx, :], blocks[nx:, :], Xk1, ca.repmat(ref, 1, N),
-                                                  ca.DM(w_frame).T)
-            gs, cost = [ca.vec(G)], ca.sum2(C)
-        nlp = {"x": w, "p": ref, "f": cost, "g": ca.vertcat(*gs)}
         self.lbg = np.tile(self.g_block_lb, N)
         self.ubg = np.tile(self.g_block_ub, N)
         s = self.settings.solver
@@ -532,12 +510,27 @@ class DCCProblem:
         else:
             if s.hessian == "gauss-newton":
                 raise ValueError("solver.hessian gauss-newton needs solver.derivatives structured")
-            source = nlp
+            source = self._horizon_nlp()
         self.compile_time_s = time.perf_counter() - t0
         self._source = source
         self._solvers: dict = {}     # (warm, budget) -> Ipopt; "rti" -> the bounded cycle
         self.solver = self.nlp_solver(warm=False, budget=False)
         self._bounds()
+
+    def _horizon_nlp(self) -> dict:
+        """The whole horizon as one SX expression graph (``solver.derivatives: casadi``), which CasADi
+        differentiates itself: the fastest to evaluate in its virtual machine."""
+        N, nx, step = self.N, self.nx, self.nx + self.nu
+        w = ca.SX.sym("w", self.n_w)
+        ref = ca.SX.sym("ref", N_REFERENCE)
+        gs, cost = [], 0
+        for k in range(N):
+            o = k * step
+            gk, ck = self.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], ref,
+                                   self.frame_weights[k])
+            gs.append(gk)
+            cost += ck
+        return {"x": w, "p": ref, "f": cost, "g": ca.vertcat(*gs)}
 
     def nlp_solver(self, warm: bool, budget: bool) -> ca.Function:
         """The Ipopt solver: `warm` with the warm start's initial point, pushes and barrier; `budget`

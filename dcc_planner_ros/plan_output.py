@@ -14,9 +14,8 @@ import math
 
 import numpy as np
 
-from msg_conversion.plan import PlanData
-
 from .ocp import DCCProblem
+from .plan_data import PlanData
 from .robot_model import quat_rate_map
 
 

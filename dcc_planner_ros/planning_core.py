@@ -21,10 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msg_conversion.plan import PlanData
-from msg_conversion.state import BaseSample, JointSample
-
 from .ocp import DCCProblem, shifted_plan
+from .plan_data import BaseSample, JointSample, PlanData
 from .plan_output import plan_data, standing_plan
 from .planner_state import forces_at, state_from_estimate
 from .receding_horizon import Goal, RecedingHorizonPlanner

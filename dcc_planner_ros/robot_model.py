@@ -152,23 +152,9 @@ class RobotModel:
         q[7:][self._to_model] = s
         return q
 
-    def pin_velocity(self, v_B, omega_B, s_dot) -> np.ndarray:
-        """Pinocchio's v from base linear and angular velocity (base frame) and joint velocities."""
-        v = np.empty(self.model.nv)
-        v[0:3] = v_B
-        v[3:6] = omega_B
-        v[6:][self._to_model] = s_dot
-        return v
-
     def planner_state(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p_B, rho_B (w, x, y, z), s in config order) from Pinocchio's q."""
         return q[0:3].copy(), quat_xyzw_to_wxyz(q[3:7]), q[7:][self._to_model].copy()
-
-    def joints_to_model_order(self, s: np.ndarray) -> np.ndarray:
-        """s from config order to the model's order."""
-        out = np.empty(self.n_joints)
-        out[self._to_model] = s
-        return out
 
     # ------------------------------------------------------------------ numeric kinematics
     def com(self, q: np.ndarray) -> np.ndarray:
@@ -188,10 +174,6 @@ class RobotModel:
             oMf = self.data.oMf[self.model.getFrameId(self.foot_frames[cp.foot])]
             rows.append(oMf.act(cp.position))
         return np.array(rows)
-
-    def centroidal_map(self, q: np.ndarray) -> np.ndarray:
-        """Centroidal momentum matrix (6 x (6+n)), Pinocchio's velocity convention and joint order."""
-        return pin.computeCentroidalMap(self.model, self.data, q).copy()
 
     def standing_configuration(self, s: np.ndarray | None = None, yaw: float = 0.0,
                                xy: tuple[float, float] = (0.0, 0.0), iterations: int = 50) -> np.ndarray:

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Mapping, get_args, get_origin, get_type_hints
@@ -29,7 +31,24 @@ import yaml
 NODE_NAME = "dcc_planner"
 """The node name under which parameters live in a params file."""
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+
+
+def _config_dir() -> Path:
+    """The shipped params files and plans: beside the sources (a checkout, an editable install), else
+    the installed share directory, ``<prefix>/share/dcc_planner_ros/config``, of a colcon install
+    (its prefix on ``AMENT_PREFIX_PATH``) or of a wheel (``sys.prefix``)."""
+    beside = Path(__file__).resolve().parent.parent / "config"
+    if beside.is_dir():
+        return beside
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
+    for prefix in prefixes:
+        share = Path(prefix) / "share" / "dcc_planner_ros" / "config"
+        if share.is_dir():
+            return share
+    return beside
+
+
+CONFIG_DIR = _config_dir()
 
 
 class SettingsError(ValueError):
@@ -567,18 +586,6 @@ def robot_config_path(robot: str) -> Path:
 def load_robot_settings(robot: str = "icub", params: str | Path | None = None) -> Settings:
     """Settings of a robot by name, or from an explicit params file."""
     return load_settings(params if params is not None else robot_config_path(robot))
-
-
-def to_params_yaml(settings: Settings) -> str:
-    """The settings written back as a ROS 2 params file."""
-    nested: dict[str, Any] = {}
-    for key, value in flatten(settings):
-        d = nested
-        *groups, leaf = key.split(".")
-        for g in groups:
-            d = d.setdefault(g, {})
-        d[leaf] = value
-    return yaml.safe_dump({NODE_NAME: {"ros__parameters": nested}}, sort_keys=False)
 
 
 def to_commented_params_yaml(settings: Settings, header: str = "") -> str:

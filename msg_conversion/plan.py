@@ -7,8 +7,6 @@ conversion is testable round trip without ROS running.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Transform, Twist, Vector3, WrenchStamped
 from nav_msgs.msg import Path
@@ -17,29 +15,9 @@ from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint, MultiDOF
                                  MultiDOFJointTrajectoryPoint)
 from visualization_msgs.msg import Marker, MarkerArray
 
+from dcc_planner_ros.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
+
 from .state import stamp_to_ns
-
-
-@dataclass
-class PlanData:
-    """A plan over knots t_0 (now) .. t_N, in the world frame unless said otherwise."""
-
-    stamp_ns: int                    # the state's time the plan starts from [ns]
-    frame_id: str                    # world frame of positions and forces
-    t: np.ndarray                    # (K,) knot times from now [s]
-    joint_names: list
-    joint_positions: np.ndarray      # (K, n) [rad]
-    joint_velocities: np.ndarray     # (K, n) [rad/s]
-    contact_names: list
-    contact_positions: np.ndarray    # (K, nc, 3) [m]
-    contact_velocities: np.ndarray   # (K, nc, 3) [m/s]
-    contact_forces: np.ndarray       # (K, nc, 3) [N], ground on robot
-    com: np.ndarray                  # (K, 3) [m]
-    footsteps: list = field(default_factory=list)  # [(foot, x, y, yaw)] planned touchdowns
-    base_positions: np.ndarray | None = None        # (K, 3) floating base, world [m]
-    base_quaternions: np.ndarray | None = None      # (K, 4) (w, x, y, z)
-    base_linear_velocities: np.ndarray | None = None   # (K, 3) base frame [m/s]
-    base_angular_velocities: np.ndarray | None = None  # (K, 3) base frame [rad/s]
 
 
 def _time(stamp_ns: int):

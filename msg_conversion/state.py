@@ -15,9 +15,10 @@ planner's base-frame velocity convention.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
+
+from dcc_planner_ros.plan_data import BaseSample, JointSample  # noqa: F401  (the core's samples, filled here)
 
 QUATERNION_NORM_TOLERANCE = 0.01
 """A quaternion whose norm is within this of 1 is normalised; farther, it is rejected."""
@@ -25,28 +26,6 @@ QUATERNION_NORM_TOLERANCE = 0.01
 
 class InputError(ValueError):
     """A message that cannot become planner data; the message says why."""
-
-
-@dataclass(frozen=True)
-class JointSample:
-    """Joint positions [rad] and velocities [rad/s] in the planner's joint order."""
-
-    positions: np.ndarray
-    velocities: np.ndarray
-    stamp_ns: int
-
-
-@dataclass(frozen=True)
-class BaseSample:
-    """Floating-base pose and twist: position (world), quaternion (w, x, y, z), velocities in the base frame."""
-
-    position: np.ndarray
-    quaternion: np.ndarray
-    linear_velocity: np.ndarray
-    angular_velocity: np.ndarray
-    frame_id: str
-    child_frame_id: str
-    stamp_ns: int
 
 
 def stamp_to_ns(stamp) -> int:

@@ -124,3 +124,44 @@ def test_recover_rejects_a_missing_file_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "recover", str(tmp_path / "none.mcap"),
                           "--out", str(tmp_path / "x.mcap")], capture_output=True, text=True)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_queue_stays_bounded_and_loses_nothing_when_writers_outrun_the_log(tmp_path):
+    """Four threads write 4000 JointStates into a log whose queue holds 50: the queue never holds more,
+    and every message is in the file, in each writer's order."""
+    import threading
+
+    from sensor_msgs.msg import JointState
+
+    path = tmp_path / "full.mcap"
+    log = McapLog(path, max_pending=50)
+    log.add_topic("joint_states", "sensor_msgs/msg/JointState", "sensor_data")
+    most = [0]
+    stop = threading.Event()
+
+    def watch():
+        while not stop.is_set():
+            most[0] = max(most[0], log.pending())
+            time.sleep(0.0005)
+
+    def writer(w):
+        for i in range(1000):
+            msg = JointState(name=[f"w{w}"], position=[float(i)] * 50)
+            log.write("joint_states", msg, 1_000_000 * (w * 1000 + i) + 1)
+
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    threads = [threading.Thread(target=writer, args=(w,)) for w in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    log.close()
+    stop.set()
+    watcher.join()
+    assert most[0] <= 50
+    got = _read_rosbags(path)["joint_states"]
+    assert len(got) == 4000
+    for w in range(4):
+        positions = [m.position[0] for _, m in got if m.name[0] == f"w{w}"]
+        assert positions == [float(i) for i in range(1000)]
