@@ -128,7 +128,7 @@ dcc_planner:
       max_iterations: 1000
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
-      # a warm cycle's budget: the warm-started solve, its retry and the recovery stop together after this wall time, and each solve at this CPU time; the cycle then publishes the previous plan or the standing reference [s]
+      # a warm cycle's budget: the warm-started solve, its retry and the recovery stop together after this CPU time of the planning thread; the cycle then publishes the previous plan or the standing reference [s]
       warm_max_cpu_time: 30.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact

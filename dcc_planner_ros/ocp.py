@@ -166,7 +166,8 @@ class _AbortCallback(ca.Callback):
 
     def eval(self, arg):
         abort, deadline = self.problem.abort, self.problem.deadline
-        stop = (abort is not None and abort.is_set()) or (deadline is not None and time.monotonic() > deadline)
+        # Ipopt calls back from the solving thread: its CPU time is the solve's, whatever else runs
+        stop = (abort is not None and abort.is_set()) or (deadline is not None and time.thread_time() > deadline)
         return [1 if stop else 0]
 
 
@@ -181,7 +182,7 @@ class DCCProblem:
     def __init__(self, robot: RobotModel, settings: Settings, symbolic: SymbolicModel | None = None):
         t_build = time.perf_counter()
         self.abort = None       # a threading.Event: set, it stops the solve in progress (node shutdown)
-        self.deadline = None    # time.monotonic() after which a solve stops: a warm cycle's wall-clock budget
+        self.deadline = None    # time.thread_time() after which a solve stops: a warm cycle's CPU budget
         self.robot, self.settings = robot, settings
         self.sym = symbolic or SymbolicModel(robot)
         self.N, self.dt = settings.horizon.knots, settings.horizon.dt

@@ -40,8 +40,10 @@ PLANS_DIR = CONFIG_DIR / "plans"
 DIRECTIONS = {"ahead": 0.0, "ahead-left": math.pi / 4, "left": math.pi / 2, "back-left": 3 * math.pi / 4,
               "back": math.pi, "back-right": -3 * math.pi / 4, "right": -math.pi / 2,
               "ahead-right": -math.pi / 4}
-GOAL_DISTANCE = 1.0
-"""How far each shipped plan's goal is [m]: beyond the settle and slow-down distances."""
+GOAL_DISTANCES = (1.0, 0.5, 2.0)
+"""How far each shipped plan's goal is [m], in the order tried: beyond the settle and slow-down
+distances, so that the references are the same up to rounding, to which the cold start is
+sensitive (from standing, TALOS's cold start towards 1 m ahead fails where 0.5 m converges)."""
 
 STATE_TOLERANCE = 0.05
 """Largest difference of the estimate from an entry's state (m, rad, and forces in units of m|g|)."""

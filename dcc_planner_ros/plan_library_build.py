@@ -1,7 +1,7 @@
 """``dcc-planner plans``: the shipped first plans (plan_library) solved by the cold start, one per direction.
 
 Each entry is the cold start from the robot standing at the origin towards a goal
-``plan_library.GOAL_DISTANCE`` away in its direction, kept only if Ipopt converged and the plan
+``plan_library.GOAL_DISTANCES`` away in its direction (the next distance if one fails), kept only if Ipopt converged and the plan
 passes the walk's checks at every knot (complementarity, CoM from the joints, friction).
 """
 
@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from .ocp import DCCProblem
-from .plan_library import DIRECTIONS, GOAL_DISTANCE, PLANS_DIR, Entry, problem_fingerprint
+from .plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
 from .planner_state import standing_state
 from .receding_horizon import Goal, RecedingHorizonPlanner
 from .robot_model import RobotModel
@@ -35,19 +35,21 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
     records = []
     for name in names or list(DIRECTIONS):
         angle = DIRECTIONS[name]
-        planner = RecedingHorizonPlanner(problem)
-        c = planner.centroid(chi)
-        # the goal as a user gives it, from the origin, with exact zeros: the cold start is sensitive
-        # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
-        # differs from the one towards (1, 0)
-        x, y = (round(GOAL_DISTANCE * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
-        goal = Goal(x, y, 0.0)
         t0 = time.perf_counter()
-        sol = planner.plan(chi, goal)
-        check = planner.check(sol) if sol.success else None
-        ok = check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
-            and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
-        record = {"direction": name, "success": sol.success, "status": sol.status, "iterations": sol.iterations,
+        for distance in GOAL_DISTANCES:
+            planner = RecedingHorizonPlanner(problem)
+            c = planner.centroid(chi)
+            # the goal as a user gives it, from the origin, with exact zeros: the cold start is sensitive
+            # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
+            # differs from the one towards (1, 0)
+            x, y = (round(distance * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
+            sol = planner.plan(chi, Goal(x, y, 0.0))
+            check = planner.check(sol) if sol.success else None
+            ok = check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
+                and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
+            if ok:
+                break
+        record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status, "iterations": sol.iterations,
                   "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok, "fingerprint": fingerprint}
         path = folder / f"{settings.robot.name}-{name}.npz"
         if ok:
@@ -57,7 +59,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             record["path"] = str(path)
         elif path.exists():
             path.unlink()           # a stale entry of this direction is not kept
-        progress(f"plans: {settings.robot.name} {name}: {sol.status}, {sol.iterations} iterations, "
+        progress(f"plans: {settings.robot.name} {name} ({distance} m): {sol.status}, {sol.iterations} iterations, "
                  f"{record['solve_time_s']} s" + ("" if ok else " -- not kept" +
                                                   (f" (checks {check})" if check is not None else "")))
         records.append(record)

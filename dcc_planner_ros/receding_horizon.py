@@ -271,9 +271,10 @@ class RecedingHorizonPlanner:
                 sol.solve_time_s += spent_s
                 sol.iterations += spent_it
         else:
-            # the warm solve, its retries and the recovery share one wall-clock budget, so that a cycle
-            # ends (with the previous plan or the standing reference if it failed) within it
-            self.problem.deadline = time.monotonic() + self.settings.solver.warm_max_cpu_time
+            # the warm solve, its retries and the recovery share one budget of the planning thread's CPU
+            # time, so that a cycle ends (with the previous plan or the standing reference if it failed)
+            # within it, and the same on a loaded machine as on a quiet one
+            self.problem.deadline = time.thread_time() + self.settings.solver.warm_max_cpu_time
             try:
                 sol = self._warm_cycle(chi, refs, attempts)
             finally:

@@ -249,8 +249,8 @@ class SolverSettings:
                                 lo=1, hi=100000)
     max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
     warm_max_cpu_time: float = param(30.0, "a warm cycle's budget: the warm-started solve, its retry and the "
-                                     "recovery stop together after this wall time, and each solve at this CPU "
-                                     "time; the cycle then publishes the previous plan or the standing reference",
+                                     "recovery stop together after this CPU time of the planning thread; the "
+                                     "cycle then publishes the previous plan or the standing reference",
                                      unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
