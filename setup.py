@@ -9,7 +9,7 @@ PACKAGE = "dcc_planner_ros"
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=[PACKAGE, "msg_conversion"],
+    packages=[PACKAGE, f"{PACKAGE}.core", f"{PACKAGE}.ros", f"{PACKAGE}.apps", "msg_conversion"],
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -28,9 +28,9 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            "dcc-planner = dcc_planner_ros.cli:main",
-            "planner_node = dcc_planner_ros.node:main",
-            "mock_robot = dcc_planner_ros.mock_robot:main",
+            "dcc-planner = dcc_planner_ros.apps.cli:main",
+            "planner_node = dcc_planner_ros.ros.node:main",
+            "mock_robot = dcc_planner_ros.ros.mock_robot:main",
         ],
     },
 )

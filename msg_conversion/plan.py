@@ -15,7 +15,7 @@ from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint, MultiDOF
                                  MultiDOFJointTrajectoryPoint)
 from visualization_msgs.msg import Marker, MarkerArray
 
-from dcc_planner_ros.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
+from dcc_planner_ros.core.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
 
 from .state import stamp_to_ns
 

@@ -9,19 +9,19 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 @pytest.fixture(scope="session")
 def icub_settings():
-    from dcc_planner_ros.settings import load_robot_settings
+    from dcc_planner_ros.core.settings import load_robot_settings
     return load_robot_settings("icub")
 
 
 @pytest.fixture(scope="session")
 def icub(icub_settings):
-    from dcc_planner_ros.robot_model import RobotModel
+    from dcc_planner_ros.core.robot_model import RobotModel
     return RobotModel(icub_settings.robot)
 
 
 @pytest.fixture(scope="session")
 def icub_symbolic(icub):
-    from dcc_planner_ros.symbolic_model import SymbolicModel
+    from dcc_planner_ros.core.symbolic_model import SymbolicModel
     return SymbolicModel(icub)
 
 
@@ -30,7 +30,7 @@ def standing_references(icub):
     """References that keep the robot standing where it is at chi0, or move its CoM at `com_velocity`."""
     import numpy as np
 
-    from dcc_planner_ros.ocp import References
+    from dcc_planner_ros.core.ocp import References
 
     def make(problem, chi0, com_velocity=(0.0, 0.0, 0.0)):
         R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
@@ -42,5 +42,5 @@ def standing_references(icub):
 @pytest.fixture(scope="session")
 def icub_problem(icub, icub_settings, icub_symbolic):
     """The default iCub problem, built once (its compiled code is cached on disk)."""
-    from dcc_planner_ros.ocp import DCCProblem
+    from dcc_planner_ros.core.ocp import DCCProblem
     return DCCProblem(icub, icub_settings, icub_symbolic)

@@ -5,7 +5,7 @@ import sys
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", *args], capture_output=True, text=True)
 
 
 def test_help_lists_subcommands():

@@ -12,10 +12,10 @@ points of the joints, test_kinematic_points.py asks the same of a whole foot.
 import numpy as np
 import pytest
 
-from dcc_planner_ros.complementarity import STATE_AT_INTERVAL_END
-from dcc_planner_ros.ocp import DCCProblem, References, Solution
-from dcc_planner_ros.receding_horizon import RecedingHorizonPlanner
-from dcc_planner_ros.planner_state import standing_state
+from dcc_planner_ros.core.complementarity import STATE_AT_INTERVAL_END
+from dcc_planner_ros.core.ocp import DCCProblem, References, Solution
+from dcc_planner_ros.core.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.planner_state import standing_state
 
 LIFT = 0.01      # m, over one interval
 
@@ -137,7 +137,7 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
 def test_dcc_difference_keeps_the_product_below_dt_eps():
     """Wherever the difference form holds, h n^T f at the next knot is at most (1 - K_bs dt) phi + dt eps,
     and so at most dt eps with the authors' K_bs dt = 2; the rate form, over the same Euler steps, is not."""
-    from dcc_planner_ros.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
+    from dcc_planner_ros.core.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
     prm = ComplementarityParameters()
     dt = 0.1
     rng = np.random.default_rng(7)

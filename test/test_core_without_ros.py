@@ -1,5 +1,7 @@
-"""The planning core imports no ROS package at all (no rclpy, no message or interface package), and the
-applications that run without ROS (walk, bench, replay, the toy) never import rclpy."""
+"""The layers in the folders: the planning core (dcc_planner_ros/core) imports no ROS package at all (no
+rclpy, no message or interface package), and the applications that run without ROS (dcc_planner_ros/apps:
+walk, bench, replay, the toy) never import rclpy; only the adapters (dcc_planner_ros/ros) and the
+command line's node and demo subcommands speak DDS."""
 
 import pkgutil
 import subprocess
@@ -8,17 +10,15 @@ from pathlib import Path
 
 import dcc_planner_ros
 
-# the core: robot model, symbolic model, complementarity, the OCP, the planner and its plan data
-CORE = ["settings", "robot_model", "symbolic_model", "complementarity", "ocp", "structured_nlp", "codegen",
-        "planner_state", "plan_library", "receding_horizon", "plan_data", "plan_output", "planning_core",
-        "progress"]
-# the ROS adapters (they convert messages or speak DDS) and the applications
-ADAPTERS = ["node", "node_topics", "mock_robot", "mcap_log"]
-APPLICATIONS = ["cli", "walk", "demo", "replay", "bench", "solver_bench", "model_check", "toy_problem", "toy_study",
-                "plan_library_build"]
-NO_RCLPY = ["walk", "replay", "bench", "solver_bench", "model_check", "toy_problem", "toy_study", "mcap_log",
-            "node_topics", "plan_library_build"]
+PACKAGE = Path(dcc_planner_ros.__file__).parent
 
+
+def _modules(layer: str) -> list[str]:
+    return [f"{layer}.{m.name}" for m in pkgutil.iter_modules([str(PACKAGE / layer)])]
+
+
+CORE = _modules("core")
+NO_RCLPY = [m for m in _modules("apps") if m not in ("apps.cli", "apps.demo")] + ["ros.mcap_log", "ros.node_topics"]
 ROS = "('rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'builtin_interfaces', 'rcl_interfaces')"
 
 
@@ -32,9 +32,9 @@ def _imports_ros(modules: list[str], extra: str = "", only_rclpy: bool = False) 
     return out.strip().strip("[]")
 
 
-def test_every_module_is_in_a_layer():
-    found = {m.name for m in pkgutil.iter_modules([str(Path(dcc_planner_ros.__file__).parent)])}
-    assert found == set(CORE) | set(ADAPTERS) | set(APPLICATIONS), found ^ (set(CORE) | set(ADAPTERS) | set(APPLICATIONS))
+def test_the_package_is_its_layers():
+    assert {m.name for m in pkgutil.iter_modules([str(PACKAGE)])} == {"core", "ros", "apps"}
+    assert {"core.ocp", "core.receding_horizon", "core.planning_core", "core.plan_data"} <= set(CORE)
 
 
 def test_the_core_imports_no_ros_package():

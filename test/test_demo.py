@@ -13,14 +13,14 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from dcc_planner_ros.node_topics import OUTPUT_TOPICS
+from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
 
 
 def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
     domain = random.randint(100, 200)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
     out = tmp_path / "run"
-    demo = subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.cli", "demo", "--max-cycles", "2",
+    demo = subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", "demo", "--max-cycles", "2",
                              "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -59,10 +59,10 @@ def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, i
     feet bearing load on the ground, as walk's foot_contact asks."""
     import dataclasses
 
-    from dcc_planner_ros.demo import _both_feet_down, _feet_and_mass
-    from dcc_planner_ros.ocp import DCCProblem
-    from dcc_planner_ros.plan_output import load_threshold, standing_plan
-    from dcc_planner_ros.planner_state import standing_state
+    from dcc_planner_ros.apps.demo import _both_feet_down, _feet_and_mass
+    from dcc_planner_ros.core.ocp import DCCProblem
+    from dcc_planner_ros.core.plan_output import load_threshold, standing_plan
+    from dcc_planner_ros.core.planner_state import standing_state
     from msg_conversion.plan import contact_forces, contact_points
 
     problem = DCCProblem(icub, icub_settings, icub_symbolic)

@@ -8,9 +8,9 @@ old last knot, the shifted plan meets every constraint of the problem and the wa
 import numpy as np
 import pytest
 
-from dcc_planner_ros.ocp import Solution
-from dcc_planner_ros.planner_state import standing_state
-from dcc_planner_ros.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.ocp import Solution
+from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.receding_horizon import RecedingHorizonPlanner
 
 
 @pytest.fixture(scope="module")

@@ -10,9 +10,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from dcc_planner_ros.ocp import DCCProblem
-from dcc_planner_ros.planner_state import standing_forces, standing_state, state_from_configuration
-from dcc_planner_ros.symbolic_model import rotation_from_quat
+from dcc_planner_ros.core.ocp import DCCProblem
+from dcc_planner_ros.core.planner_state import standing_forces, standing_state, state_from_configuration
+from dcc_planner_ros.core.symbolic_model import rotation_from_quat
 
 LIFT = 0.01      # m
 

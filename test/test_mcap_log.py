@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from dcc_planner_ros.mcap_log import McapLog, recover
+from dcc_planner_ros.ros.mcap_log import McapLog, recover
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -85,7 +85,7 @@ def test_every_message_type_round_trips_through_both_readers(tmp_path):
 WRITER = textwrap.dedent("""
     import sys, time
     from sensor_msgs.msg import JointState
-    from dcc_planner_ros.mcap_log import McapLog
+    from dcc_planner_ros.ros.mcap_log import McapLog
     log = McapLog(sys.argv[1])
     log.add_topic("joint_states", "sensor_msgs/msg/JointState", "sensor_data")
     i = 0
@@ -106,7 +106,7 @@ def test_a_killed_writer_loses_at_most_the_last_second_and_its_file_is_recovered
     killed_at = time.time_ns()
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "recover", str(path), "--out", str(fixed)],
+    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "recover", str(path), "--out", str(fixed)],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     msgs = _read_mcap_indexed(fixed)["joint_states"]
@@ -121,7 +121,7 @@ def test_a_killed_writer_loses_at_most_the_last_second_and_its_file_is_recovered
 
 
 def test_recover_rejects_a_missing_file_in_one_line(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "recover", str(tmp_path / "none.mcap"),
+    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "recover", str(tmp_path / "none.mcap"),
                           "--out", str(tmp_path / "x.mcap")], capture_output=True, text=True)
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
 

@@ -18,10 +18,10 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 
-from dcc_planner_ros.node import PlannerNode
-from dcc_planner_ros.node_topics import OUTPUT_TOPICS
-from dcc_planner_ros.robot_model import RobotModel
-from dcc_planner_ros.settings import Settings
+from dcc_planner_ros.ros.node import PlannerNode
+from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
+from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.settings import Settings
 from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
 
 

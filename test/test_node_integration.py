@@ -21,9 +21,9 @@ from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 
-from dcc_planner_ros.mock_robot import MockRobot  # noqa: E402
-from dcc_planner_ros.node import PlannerNode
-from dcc_planner_ros.node_topics import OUTPUT_TOPICS  # noqa: E402
+from dcc_planner_ros.ros.mock_robot import MockRobot  # noqa: E402
+from dcc_planner_ros.ros.node import PlannerNode
+from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from msg_conversion.plan import contact_points_to_arrays, forces_from_message  # noqa: E402
 from msg_conversion.state import stamp_to_ns  # noqa: E402

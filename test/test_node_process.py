@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 
 
 def _start(args, env):
-    return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.cli", *args], env=env,
+    return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dcc_planner_ros.complementarity import ComplementarityParameters, interval_normal_residual
-from dcc_planner_ros.ocp import GRAVITY, References
-from dcc_planner_ros.planner_state import standing_state
+from dcc_planner_ros.core.complementarity import ComplementarityParameters, interval_normal_residual
+from dcc_planner_ros.core.ocp import GRAVITY, References
+from dcc_planner_ros.core.planner_state import standing_state
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
 def test_structured_jacobian_matches_casadi(problem, standing):
     """The compiled, assembled Jacobian of the constraints equals CasADi's own, at a perturbed point."""
     import casadi as ca
-    from dcc_planner_ros.structured_nlp import build_nlp_functions
+    from dcc_planner_ros.core.structured_nlp import build_nlp_functions
     chi0, sol = standing
     funcs = {f.name(): f for f in build_nlp_functions(problem, "gauss-newton")}
     rng = np.random.default_rng(0)

@@ -35,7 +35,7 @@ def test_colcon_build_installs_planner_node(tmp_path):
     assert out.returncode == 0 and "model-check" in out.stdout
     # the installed package finds its params files and shipped plans in its share directory
     env["AMENT_PREFIX_PATH"] = f"{install}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}"
-    out = subprocess.run([sys.executable, "-c", "import dcc_planner_ros.settings as s; print(s.__file__); print(s.CONFIG_DIR)"],
+    out = subprocess.run([sys.executable, "-c", "import dcc_planner_ros.core.settings as s; print(s.__file__); print(s.CONFIG_DIR)"],
                          capture_output=True, text=True, env=env, cwd=tmp_path)
     module, config = out.stdout.split()
     assert Path(module).is_relative_to(site) and Path(config) == share / "config", out.stdout + out.stderr

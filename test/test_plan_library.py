@@ -4,11 +4,11 @@ uses them, and the first plan warm-started from one is a converged, physical pla
 import numpy as np
 import pytest
 
-from dcc_planner_ros.ocp import GRAVITY, DCCProblem
-from dcc_planner_ros.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
-from dcc_planner_ros.planner_state import standing_state
-from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner
-from dcc_planner_ros.settings import load_robot_settings
+from dcc_planner_ros.core.ocp import GRAVITY, DCCProblem
+from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
+from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner
+from dcc_planner_ros.core.settings import load_robot_settings
 
 REBUILD = "rebuild them with `dcc-planner plans --robot {robot}` (the problem changed)"
 

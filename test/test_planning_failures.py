@@ -4,8 +4,8 @@ node.max_consecutive_failures the safe standing reference; never a non-finite va
 import numpy as np
 import pytest
 
-from dcc_planner_ros.planning_core import PlanningCore
-from dcc_planner_ros.receding_horizon import Goal
+from dcc_planner_ros.core.planning_core import PlanningCore
+from dcc_planner_ros.core.receding_horizon import Goal
 from msg_conversion.state import BaseSample, JointSample
 
 SEC = 1_000_000_000

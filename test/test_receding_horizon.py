@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from dcc_planner_ros.ocp import DCCProblem
-from dcc_planner_ros.planner_state import standing_state
-from dcc_planner_ros.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
-from dcc_planner_ros.plan_output import foot_down
-from dcc_planner_ros.walk import (KinematicRobot, WalkLogError, foot_contact, run_walk, state_from_walk_log, touchdowns,
+from dcc_planner_ros.core.ocp import DCCProblem
+from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
+from dcc_planner_ros.core.plan_output import foot_down
+from dcc_planner_ros.apps.walk import (KinematicRobot, WalkLogError, foot_contact, run_walk, state_from_walk_log, touchdowns,
                                 touchdowns_from)
 
 

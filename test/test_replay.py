@@ -16,7 +16,7 @@ PLANS = 2
 
 
 def _replay(bag: Path, out: Path, *extra: str) -> str:
-    r = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "replay", str(bag), "--out", str(out),
+    r = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "replay", str(bag), "--out", str(out),
                         "--max-plans", str(PLANS), *extra], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     line = r.stdout.strip().splitlines()[-1]
@@ -60,6 +60,6 @@ def test_the_bag_replays_to_identical_plans_from_mcap_and_from_a_sqlite3_folder(
 
 
 def test_replay_names_a_missing_topic(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "replay", str(BAG), "--out",
+    r = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "replay", str(BAG), "--out",
                         str(tmp_path / "x.mcap"), "--topic", "odom:=/nope"], capture_output=True, text=True)
     assert r.returncode == 2 and "/nope" in r.stderr and len(r.stderr.strip().splitlines()) == 1

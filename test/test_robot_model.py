@@ -8,16 +8,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dcc_planner_ros.model_check import model_check, random_configuration
-from dcc_planner_ros.robot_model import (RobotModel, quat_from_rotation, quat_rate_map,
+from dcc_planner_ros.apps.model_check import model_check, random_configuration
+from dcc_planner_ros.core.robot_model import (RobotModel, quat_from_rotation, quat_rate_map,
                                          quat_wxyz_to_xyzw, quat_xyzw_to_wxyz, robots_folder,
                                          rotation_from_quat)
-from dcc_planner_ros.settings import load_robot_settings
+from dcc_planner_ros.core.settings import load_robot_settings
 
 
 @pytest.mark.parametrize("robot", ["icub", "talos"])
 def test_model_check_cli_json_within_1e9(robot):
-    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "model-check", "--robot", robot,
+    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "model-check", "--robot", robot,
                           "--samples", "100", "--json"], capture_output=True, text=True, check=True)
     report = json.loads(out.stdout)
     assert report["robot"] == robot and report["samples"] == 100

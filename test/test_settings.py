@@ -4,7 +4,7 @@ import textwrap
 
 import pytest
 
-from dcc_planner_ros.settings import (PARAMETERS, Settings, SettingsError, flatten, load_settings,
+from dcc_planner_ros.core.settings import (PARAMETERS, Settings, SettingsError, flatten, load_settings,
                                       robot_config_path, settings_from_flat, to_commented_params_yaml)
 
 

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from dcc_planner_ros.complementarity import ComplementarityParameters, normal_complementarity
-from dcc_planner_ros.toy_problem import GRAVITY, rest_checks, solve_toy
+from dcc_planner_ros.core.complementarity import ComplementarityParameters, normal_complementarity
+from dcc_planner_ros.apps.toy_problem import GRAVITY, rest_checks, solve_toy
 
 import casadi as ca
 
@@ -84,7 +84,7 @@ def test_complementarity_functions_at_numbers():
 
 
 def test_toy_cli_writes_json_and_png(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.cli", "toy", "--complementarity", "dcc",
+    out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.apps.cli", "toy", "--complementarity", "dcc",
                           "--out", str(tmp_path)], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     doc = json.loads((tmp_path / "toy.json").read_text())

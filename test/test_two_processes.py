@@ -18,8 +18,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosbags.highlevel import AnyReader
 
-from dcc_planner_ros.node_topics import OUTPUT_TOPICS
-from dcc_planner_ros.settings import CONFIG_DIR
+from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
+from dcc_planner_ros.core.settings import CONFIG_DIR
 from geometry_msgs.msg import PoseStamped
 from msg_conversion.state import stamp_to_ns
 from nav_msgs.msg import Odometry
@@ -37,7 +37,7 @@ def test_mock_robot_and_node_with_their_defaults_plan_and_walk_together(tmp_path
     domain = random.randint(100, 200)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
     log = tmp_path / "node.mcap"
-    cli = [sys.executable, "-m", "dcc_planner_ros.cli"]
+    cli = [sys.executable, "-m", "dcc_planner_ros.apps.cli"]
     mock = subprocess.Popen([*cli, "mock-robot"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = subprocess.Popen([*cli, "node", "--ros-args", "--params-file", str(CONFIG_DIR / "icub.yaml"),
                              "-p", f"node.log:={log}"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .plan_output import foot_down, load_threshold
-from .settings import load_settings
+from ..core.plan_output import foot_down, load_threshold
+from ..core.settings import load_settings
 
 
 def _spawn(args: list[str], log: Path) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.cli", *args], stdout=open(log, "w"),
+    return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", *args], stdout=open(log, "w"),
                             stderr=subprocess.STDOUT, env=env)
 
 
@@ -127,7 +127,7 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
 
 def _feet_and_mass(settings) -> tuple[dict, float]:
     """The contact-point indices of each foot, and the robot's mass [kg]."""
-    from .robot_model import RobotModel
+    from ..core.robot_model import RobotModel
     robot = RobotModel(settings.robot)
     feet = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot] for foot in ("left", "right")}
     return feet, robot.mass

@@ -16,8 +16,8 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-from .complementarity import ComplementarityParameters, normal_complementarity, normal_residual
-from .settings import Settings
+from ..core.complementarity import ComplementarityParameters, normal_complementarity, normal_residual
+from ..core.settings import Settings
 
 GRAVITY = -9.81  # g [m/s^2], eq. (78)
 

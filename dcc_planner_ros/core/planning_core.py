@@ -45,7 +45,11 @@ class PlanningCore:
         if abort is not None:
             self.problem.abort = abort
         self.planner = RecedingHorizonPlanner(self.problem)
-        _ = self.planner.library      # the shipped first plans, loaded before the first goal arrives
+        # built before the first goal arrives, not in the first cycles: the shipped first plans, and the
+        # feasible shift's tail problem (about 100 MB and a second, in the first warm cycle otherwise)
+        _ = self.planner.library
+        if settings.solver.shift == "feasible":
+            self.problem.tail_problem()
         self.last_plan = None           # (X, U, stamp_ns) of the last converged solve
         self.failures = 0
         self.frame = settings.node.world_frame

@@ -37,7 +37,7 @@ def _config_dir() -> Path:
     """The shipped params files and plans: beside the sources (a checkout, an editable install), else
     the installed share directory, ``<prefix>/share/dcc_planner_ros/config``, of a colcon install
     (its prefix on ``AMENT_PREFIX_PATH``) or of a wheel (``sys.prefix``)."""
-    beside = Path(__file__).resolve().parent.parent / "config"
+    beside = Path(__file__).resolve().parents[2] / "config"
     if beside.is_dir():
         return beside
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]

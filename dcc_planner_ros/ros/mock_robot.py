@@ -32,8 +32,8 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays
 from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
 
-from .robot_model import RobotModel, rotation_from_quat
-from .settings import Settings
+from ..core.robot_model import RobotModel, rotation_from_quat
+from ..core.settings import Settings
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -185,7 +185,7 @@ class MockRobot(Node):
 
 
 def _settings_from_file(path: str) -> Settings:
-    from .settings import load_settings
+    from ..core.settings import load_settings
     return load_settings(path)
 
 

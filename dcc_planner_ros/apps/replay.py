@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .settings import Settings
+from ..core.settings import Settings
 
 STATE_TOPICS = ("joint_states", "odom", "goal_pose")
 
@@ -48,10 +48,10 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
     from msg_conversion.plan import plan_messages
     from msg_conversion.state import InputError, goal_from_pose, joint_state_to_joints, odometry_to_base
 
-    from .mcap_log import McapLog
-    from .node_topics import declare_topics
-    from .planning_core import PlanningCore, sole_placements
-    from .receding_horizon import Goal
+    from ..ros.mcap_log import McapLog
+    from ..ros.node_topics import declare_topics
+    from ..core.planning_core import PlanningCore, sole_placements
+    from ..core.receding_horizon import Goal
 
     remap = remap or {}
     recorded = {t: remap.get(t, t) for t in STATE_TOPICS}

@@ -16,11 +16,11 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .codegen import CompileStats, compile_functions
+from ..core.codegen import CompileStats, compile_functions
 from .model_check import random_configuration
-from .robot_model import RobotModel, quat_xyzw_to_wxyz
-from .settings import load_robot_settings
-from .symbolic_model import SymbolicModel
+from ..core.robot_model import RobotModel, quat_xyzw_to_wxyz
+from ..core.settings import load_robot_settings
+from ..core.symbolic_model import SymbolicModel
 
 
 def machine() -> dict:
@@ -140,9 +140,9 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     Start-up (building the NLP, generating and compiling C, cached on disk) is reported apart from
     the cycle times; the cold solve (the first cycle) apart from the warm-started ones.
     """
-    from .codegen import CompileStats
-    from .ocp import DCCProblem
-    from .receding_horizon import Goal
+    from ..core.codegen import CompileStats
+    from ..core.ocp import DCCProblem
+    from ..core.receding_horizon import Goal
     from .walk import iteration_costs, run_walk
 
     base = load_robot_settings(robot_name)
@@ -207,7 +207,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     """Closed-loop walks (``dcc-planner walk``) of the walk issue's scenarios, with their figures."""
     from pathlib import Path
 
-    from .receding_horizon import Goal
+    from ..core.receding_horizon import Goal
     from .walk import run_walk
 
     out = []

@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .ocp import DCCProblem, Solution, shifted_plan
-from .plan_output import foot_down, load_threshold
-from .planner_state import standing_state, state_from_estimate
-from .receding_horizon import Goal, RecedingHorizonPlanner
-from .robot_model import RobotModel
-from .settings import Settings
+from ..core.ocp import DCCProblem, Solution, shifted_plan
+from ..core.plan_output import foot_down, load_threshold
+from ..core.planner_state import standing_state, state_from_estimate
+from ..core.receding_horizon import Goal, RecedingHorizonPlanner
+from ..core.robot_model import RobotModel
+from ..core.settings import Settings
 
 
 class KinematicRobot:
@@ -131,8 +131,8 @@ class WalkLog:
     """walk.mcap: each cycle's robot state (as the node would receive it), the goal, and every output."""
 
     def __init__(self, path: Path, problem: DCCProblem, settings: Settings):
-        from .mcap_log import McapLog
-        from .node_topics import declare_topics
+        from ..ros.mcap_log import McapLog
+        from ..ros.node_topics import declare_topics
         self.log = McapLog(path)
         self.problem, self.settings = problem, settings
         declare_topics(self.log)
@@ -154,8 +154,8 @@ class WalkLog:
         from sensor_msgs.msg import JointState
 
         from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
-        from .plan_output import plan_data
-        from .planning_core import sole_placements
+        from ..core.plan_output import plan_data
+        from ..core.planning_core import sole_placements
         P, ns = self.problem, self.settings.node
         plan = plan_data(P, X, U, stamp_ns, ns.world_frame)
         js, odom = JointState(), Odometry()

@@ -23,12 +23,12 @@ import time
 import casadi as ca
 import numpy as np
 
-from .ocp import DCCProblem, bound_violation
-from .planner_state import standing_state
-from .receding_horizon import Goal, RecedingHorizonPlanner
-from .robot_model import RobotModel
-from .settings import Settings
-from .structured_nlp import sqp_functions
+from ..core.ocp import DCCProblem, bound_violation
+from ..core.planner_state import standing_state
+from ..core.receding_horizon import Goal, RecedingHorizonPlanner
+from ..core.robot_model import RobotModel
+from ..core.settings import Settings
+from ..core.structured_nlp import sqp_functions
 
 
 def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:

@@ -11,12 +11,12 @@ import math
 import time
 from pathlib import Path
 
-from .ocp import DCCProblem
-from .plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
-from .planner_state import standing_state
-from .receding_horizon import Goal, RecedingHorizonPlanner
-from .robot_model import RobotModel
-from .settings import Settings
+from ..core.ocp import DCCProblem
+from ..core.plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
+from ..core.planner_state import standing_state
+from ..core.receding_horizon import Goal, RecedingHorizonPlanner
+from ..core.robot_model import RobotModel
+from ..core.settings import Settings
 
 # what a shipped plan must meet at every knot (the walk's checks)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .complementarity import NORMAL_KINDS
-from .settings import Settings
+from ..core.complementarity import NORMAL_KINDS
+from ..core.settings import Settings
 from .toy_problem import ToyResult, solve_toy
 
 # The authors' published means on their machine (the issue, from the method's paper).

@@ -27,8 +27,8 @@ def _settings_error_exit(e: Exception) -> None:
 def cmd_model_check(args) -> int:
     from .model_check import model_check
     from .progress import Progress
-    from .robot_model import RobotModel
-    from .settings import load_robot_settings
+    from ..core.robot_model import RobotModel
+    from ..core.settings import load_robot_settings
 
     settings = load_robot_settings(args.robot, args.params)
     robot = RobotModel(settings.robot)
@@ -47,9 +47,9 @@ def cmd_model_check(args) -> int:
 
 
 def cmd_toy(args) -> int:
-    from .complementarity import NORMAL_KINDS
+    from ..core.complementarity import NORMAL_KINDS
     from .progress import Progress
-    from .settings import load_robot_settings
+    from ..core.settings import load_robot_settings
     from .toy_problem import rest_checks, solve_toy
     from .toy_study import plot_sweep, plot_toy, sweep, sweep_table
 
@@ -85,8 +85,8 @@ def cmd_toy(args) -> int:
 
 
 def cmd_walk(args) -> int:
-    from .receding_horizon import Goal
-    from .settings import load_robot_settings
+    from ..core.receding_horizon import Goal
+    from ..core.settings import load_robot_settings
     from .walk import WalkLogError, run_walk
 
     settings = load_robot_settings(args.robot, args.params)
@@ -138,7 +138,7 @@ def cmd_bench(args) -> int:
 
 def cmd_demo(args) -> int:
     from .demo import run_demo
-    from .settings import robot_config_path
+    from ..core.settings import robot_config_path
 
     params = Path(args.params) if args.params else robot_config_path(args.robot)
     out = Path(args.out) if args.out else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
@@ -154,7 +154,7 @@ def cmd_demo(args) -> int:
 def cmd_replay(args) -> int:
     from .progress import Progress
     from .replay import replay
-    from .settings import load_robot_settings
+    from ..core.settings import load_robot_settings
 
     settings = load_robot_settings(args.robot, args.params)
     remap = {}
@@ -177,7 +177,7 @@ def cmd_replay(args) -> int:
 
 
 def cmd_recover(args) -> int:
-    from .mcap_log import recover
+    from ..ros.mcap_log import recover
 
     if not Path(args.input).is_file():
         print(f"dcc-planner recover: no file {args.input}", file=sys.stderr)
@@ -201,16 +201,16 @@ def _ros_command(name: str, argv: list[str]) -> int:
         print(f"usage: dcc-planner {name} [--ros-args ...]\n\n{doc[name]}")
         return 0
     if name == "node":
-        from .node import main as node_main
+        from ..ros.node import main as node_main
         return node_main(["dcc-planner-node", *argv])
-    from .mock_robot import main as mock_main
+    from ..ros.mock_robot import main as mock_main
     return mock_main(["dcc-planner-mock-robot", *argv])
 
 
 def cmd_plans(args) -> int:
-    from .plan_library import DIRECTIONS, PLANS_DIR
+    from ..core.plan_library import DIRECTIONS, PLANS_DIR
     from .plan_library_build import build_plan_library
-    from .settings import load_robot_settings
+    from ..core.settings import load_robot_settings
 
     settings = load_robot_settings(args.robot, args.params)
     unknown = [d for d in args.direction or [] if d not in DIRECTIONS]
@@ -335,7 +335,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .settings import SettingsError
+    from ..core.settings import SettingsError
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in ("node", "mock-robot"):

@@ -36,9 +36,9 @@ from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from
 
 from .mcap_log import McapLog
 from .node_topics import OUTPUT_TOPICS, declare_topics
-from .planning_core import PlanningCore, sole_placements
-from .receding_horizon import Goal
-from .settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
+from ..core.planning_core import PlanningCore, sole_placements
+from ..core.receding_horizon import Goal
+from ..core.settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
