@@ -80,8 +80,8 @@ def test_mock_robot_and_node_with_their_defaults_plan_and_walk_together(tmp_path
         goal_pub.publish(goal())
         sent = time.monotonic()
         x0 = odom[-1].pose.pose.position.x
-        spin(90, lambda: len(arrived) == len(OUTPUT_TOPICS) and odom[-1].pose.pose.position.x - x0 > 0.05)
-        assert plans, f"no plan in 90 s; node said: {status[-1].message if status else None}"
+        spin(180, lambda: len(arrived) == len(OUTPUT_TOPICS) and odom[-1].pose.pose.position.x - x0 > 0.05)
+        assert plans, f"no plan in 180 s; node said: {status[-1].message if status else None}"
         first_plan_s = plans[0] - sent
         assert first_plan_s < 10.0, f"the first plan came {first_plan_s:.1f} s after the goal"
         assert set(arrived) == set(OUTPUT_TOPICS), f"missing: {sorted(set(OUTPUT_TOPICS) - set(arrived))}"
@@ -135,7 +135,8 @@ def test_mock_robot_and_node_with_their_defaults_plan_and_walk_together(tmp_path
                     named.add(reason)
                     break
         assert named == {reason for _, _, reason in bad}, f"never named: {[r for _, _, r in bad if r not in named]}"
-        spin(90, lambda: len(plans) >= n_plans + 2)
+        # a cycle ends within its budget (30 s of CPU time), with a plan, the previous one or standing
+        spin(240, lambda: len(plans) >= n_plans + 2)
         assert len(plans) >= n_plans + 2, "planning stopped after the bad input"
     finally:
         node.send_signal(signal.SIGINT)

@@ -163,25 +163,24 @@ class PlannerNode(Node):
                 "own /clock (a simulator, mock-robot -p lockstep:=0.2) needs the node's use_sim_time:=true")
 
     def _on_joint_state(self, msg: JointState) -> None:
-        self._log_input("joint_states", msg)
-        try:
-            sample = joint_state_to_joints(msg, self.settings.robot.joints, self.known_joints)
-            self._check_time("joint_states", sample.stamp_ns, self.joints.stamp_ns if self.joints else None)
-        except InputError as e:
-            return self._reject("joint_states", e)
-        with self._wake:
-            self.joints = sample
-            self._wake.notify()
+        self._take_state("joint_states", msg, "joints",
+                         lambda m: joint_state_to_joints(m, self.settings.robot.joints, self.known_joints))
 
     def _on_odom(self, msg: Odometry) -> None:
-        self._log_input("odom", msg)
+        self._take_state("odom", msg, "base", lambda m: odometry_to_base(m, self.settings.node.world_frame))
+
+    def _take_state(self, topic: str, msg, attr: str, convert) -> None:
+        """Log a state message, validate it (its content, then its stamp's age and order) and keep it
+        as the newest sample (``self.joints`` or ``self.base``), or reject it with its reason."""
+        self._log_input(topic, msg)
         try:
-            sample = odometry_to_base(msg, self.settings.node.world_frame)
-            self._check_time("odom", sample.stamp_ns, self.base.stamp_ns if self.base else None)
+            sample = convert(msg)
+            last = getattr(self, attr)
+            self._check_time(topic, sample.stamp_ns, last.stamp_ns if last else None)
         except InputError as e:
-            return self._reject("odom", e)
+            return self._reject(topic, e)
         with self._wake:
-            self.base = sample
+            setattr(self, attr, sample)
             self._wake.notify()
 
     def _on_goal(self, msg: PoseStamped) -> None:
