@@ -62,7 +62,7 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
     assert STATE_AT_INTERVAL_END[kind] == (kind != "dcc")
 
 
-# One interval of a walk's turn (measured, session 5): a point 0.3 mm up with 0.24 N rose to 7.6 mm
+# One interval of a walk's turn (measured): a point 0.3 mm up with 0.24 N rose to 7.6 mm
 # while its force rose to 10.2 N, h n^T f = 0.078 N m at the next knot, 30 times eps / K_bs.
 GAP_START = (3e-4, 0.24)                  # h [m], n^T f [N] at the interval's start
 GAP_END = (7.6e-3, 10.2)                  # at its end

@@ -161,8 +161,8 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
         for name in ("p_B", "rho", "s"):
             assert np.allclose(X.get_np(chi, name), X.get_np(rec.states[k], name), atol=1e-9), (k, name)
         # the logged velocities are those the robot executes from there: their angular momentum
-        # CMM nu is the robot's, to the solver's tolerance on (46) in the plan it follows (it was
-        # the plan's first knot's, 2k knots behind, before session 7)
+        # CMM nu is the robot's, to the solver's tolerance on (46) in the plan it follows (it would be
+        # the plan's first knot's, 2k knots behind, were the plan logged unshifted)
         assert np.allclose(X.get_np(chi, "h")[3:6], X.get_np(rec.states[k], "h")[3:6], atol=1e-3), \
             (k, X.get_np(chi, "h")[3:6], X.get_np(rec.states[k], "h")[3:6])
 

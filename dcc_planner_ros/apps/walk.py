@@ -265,7 +265,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             if committed is None:      # holding: the failed plan is logged, with the robot at rest
                 walk_log.cycle(chi, sol.X, sol.U, t0_ns + int(round(t * 1e9)), holding=True)
             else:
-                # (logged unshifted before session 7, the state's velocities lagged the robot)
+                # (logged unshifted, the state's velocities would lag the robot)
                 walk_log.cycle(chi, *shifted_plan(committed.X, committed.U, offset), t0_ns + int(round(t * 1e9)))
         if not sol.success:
             failed += 1

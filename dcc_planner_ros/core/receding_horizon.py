@@ -205,7 +205,10 @@ class RecedingHorizonPlanner:
             self._seed = RecedingHorizonPlanner(DCCProblem(self.robot, settings, self.problem.sym))
         self._seed.problem.abort = self.problem.abort
         seed_attempts = []
-        sol = self._seed._cold_start(chi, refs, seed_attempts)
+        # the seed variant's shipped first plan where one matches (DCC's are shipped), else its cold start
+        sol = self._seed._from_library(chi, refs, seed_attempts)
+        if sol is None or not sol.success:
+            sol = self._seed._cold_start(chi, refs, seed_attempts)
         attempts += [f"{self._seed.settings.contact.normal}: {a}" for a in seed_attempts]
         refs.relaxation = 1.0
         # the blocks of constraints agree up to the complementarity rows' end, where DCC has its
