@@ -1,4 +1,4 @@
-# iCub (example-robot-data's icub.urdf), the authors' published defaults (formulation.md) where it
+# iCub (example-robot-data's icub.urdf), the authors' published defaults where it
 # gives one. These differ from theirs or are ours: the centroid weight (57), the exact Hessian (they
 # used limited-memory), the CoM speed, Ipopt's acceptable and warm-start options, and the terms
 # marked as additions to the report.

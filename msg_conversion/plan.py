@@ -1,4 +1,4 @@
-"""A plan to the output messages of interfaces.md, and back (pure functions, no node).
+"""A plan to the node's output messages, and back (pure functions, no node).
 
 The planner fills a :class:`PlanData` (numpy arrays over the horizon's knots);
 these functions write it into standard messages and read it back, so the
@@ -213,7 +213,7 @@ def contact_points_to_arrays(msg: MultiDOFJointTrajectory) -> tuple[list, np.nda
 
 
 def plan_messages(plan: PlanData, soles: dict) -> dict:
-    """Every plan output of interfaces.md by topic; `soles` maps 'left'/'right' to (position, rotation, frame)."""
+    """Every plan output of the node by topic; `soles` maps 'left'/'right' to (position, rotation, frame)."""
     out = {"dcc_planner/joint_trajectory": joint_trajectory(plan),
            "dcc_planner/joint_velocity_command": joint_velocity_command(plan),
            "dcc_planner/contact_points": contact_points(plan),

@@ -1,4 +1,4 @@
-"""The whole-body problem holds the robot standing: the first stage of formulation.md's checkable path."""
+"""The whole-body problem holds the robot standing: the first stage of the method's checkable path."""
 
 import numpy as np
 import pytest

@@ -95,7 +95,7 @@ SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_err
 
 
 def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
-    """Two closed-loop cycles: every summary field of interfaces.md, and the figure."""
+    """Two closed-loop cycles: every summary field the walk documents, and the figure."""
     settings = icub_settings.replace(**{"walk.max_cycles": 2, "solver.max_iterations": 1, "solver.plan_library": ""})
     problem = DCCProblem(problem.robot, settings, problem.sym)
     summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None,

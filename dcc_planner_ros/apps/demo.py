@@ -6,7 +6,7 @@ simulation by one cycle per plan), sends the goal as RViz's goal tool sends it
 (a PoseStamped in the world frame), prints each cycle (cycle, simulated time,
 solve time, distance to goal), and stops when the goal is reached or at the
 limits. It then stops both processes with SIGINT (the node finishes its log) and
-writes ``summary.json`` (the fields of interfaces.md) and ``demo.png``.
+writes ``summary.json`` (the walk's fields) and ``demo.png``.
 """
 
 from __future__ import annotations

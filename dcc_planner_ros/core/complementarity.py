@@ -1,6 +1,6 @@
 """Contact complementarity, written once for the toy problem and the humanoid.
 
-Normal complementarity (one of three variants, formulation.md) relates a
+Normal complementarity (one of three variants of the report) relates a
 contact point's height ``h(p)`` above the ground and the normal force
 ``n(p)^T f``; planar complementarity keeps a point from sliding while it is on
 the ground. Each function returns CasADi expressions with their bounds,
@@ -22,7 +22,7 @@ PLANAR_KINDS: tuple[str, ...] = ("tanh", "relaxed")
 
 @dataclass(frozen=True)
 class Terrain:
-    """Flat ground z = 0: h(p) = p_z, n = e3, t = [e1 e2] (formulation.md, notation)."""
+    """Flat ground z = 0: h(p) = p_z, n = e3, t = [e1 e2] (the report's notation)."""
 
     def height(self, p):
         """h(p): signed distance of a point above the ground [m]."""
@@ -143,7 +143,7 @@ def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_
         g = zeta + prm.dcc_gain * complementarity_product(h, f_n)
         return g, -ca.inf, prm.dcc_epsilon
     if kind == "hyperbolic":
-        # eq. (21)-(22) as corrected in formulation.md:
+        # eq. (21)-(22) as corrected (the report's errata):
         # -M_f <= f_n' <= -K_fz (1 - delta) f_n + delta M_f,  delta = sech(k_h h)   (eq. 20)
         delta = sech(prm.hyperbolic_scaling * h)
         g = f_n_dot + prm.hyperbolic_gain * (1 - delta) * f_n - delta * prm.max_force_rate

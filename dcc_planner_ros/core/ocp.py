@@ -1,6 +1,6 @@
 """The whole-body DCC optimal control problem of the report's section 3 (eqs. 23-76).
 
-Read with ``formulation.md``. State chi and control U (76)::
+Read with the report's corrected formulation. State chi and control U (76)::
 
     chi = ({f_i, p_i} for every contact point, h (6), x (3), p_B (3), rho_B (4), s (n))
     U   = ({u_f_i, u_p_i} for every contact point, v_B (3), u_rho (4), u_s (n))
@@ -302,7 +302,7 @@ class DCCProblem:
         R_right = feet[3]
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
         height_diff = p_left[2] - p_right[2]                                               # (54)
-        # capturability (not in the report; formulation.md leaves the horizon's end open): the
+        # capturability (not in the report, which leaves the horizon's end open): the
         # instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), towards the centre of
         # pressure at the last knot (a terminal cost), so that no plan ends falling
         omega0 = ca.sqrt(9.81 / ca.fmax(com[2], 0.05))

@@ -2,7 +2,7 @@
 
 Conventions at this boundary (tested against Pinocchio in ``test/test_robot_model.py``):
 
-* the planner's base quaternion is ``rho = (w, x, y, z)`` (formulation.md);
+* the planner's base quaternion is ``rho = (w, x, y, z)`` (the report's convention);
   Pinocchio's configuration stores it as ``(x, y, z, w)`` in ``q[3:7]``.
   :func:`pin_configuration` and :func:`planner_state` convert;
 * Pinocchio's base velocity ``v[0:6]`` is (linear, angular) expressed in the
@@ -68,7 +68,7 @@ def quat_from_yaw(yaw: float) -> np.ndarray:
 
 
 def quat_rate_map(rho: np.ndarray) -> np.ndarray:
-    """G(rho) of eq. (35), corrected (formulation.md): omega_B = 2 G(rho) rho'."""
+    """G(rho) of eq. (35), corrected (the report's errata): omega_B = 2 G(rho) rho'."""
     w, x, y, z = rho
     return np.array([[-x, w, z, -y], [-y, -z, w, x], [-z, y, -x, w]])
 

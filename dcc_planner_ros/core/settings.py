@@ -241,7 +241,7 @@ class TargetSettings:
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Ipopt, as the authors ran it (formulation.md, practical notes)."""
+    """Ipopt, as the authors ran it (the report's practical notes)."""
 
     tolerance: float = param(1e-3, "Ipopt tol", lo=1e-12, hi=1.0)
     constraint_tolerance: float = param(1e-4, "Ipopt constr_viol_tol", lo=1e-12, hi=1.0)

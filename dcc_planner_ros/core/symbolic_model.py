@@ -41,7 +41,7 @@ def rotation_from_quat(rho):
 
 
 def quat_rate_map(rho):
-    """G(rho) of eq. (35) as corrected in formulation.md: omega_B = 2 G(rho) rho' (eq. 36)."""
+    """G(rho) of eq. (35) as corrected (the report's errata): omega_B = 2 G(rho) rho' (eq. 36)."""
     w, x, y, z = rho[0], rho[1], rho[2], rho[3]
     return ca.vertcat(ca.horzcat(-x, w, z, -y), ca.horzcat(-y, -z, w, x), ca.horzcat(-z, y, -x, w))
 

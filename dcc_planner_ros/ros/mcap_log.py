@@ -1,4 +1,4 @@
-"""A rosbag2-compatible MCAP log, written by its own thread (interfaces.md, "MCAP logs").
+"""A rosbag2-compatible MCAP log, written by its own thread (README, "Logs, replay, recovery").
 
 The file is what ``ros2 bag record -s mcap`` writes in Jazzy: profile ``ros2``,
 one schema per message type with its full ``ros2msg`` definition (dependencies

@@ -4,7 +4,7 @@ Parameters are declared from the one settings schema (settings.py), each with
 its description and admissible range, and validated once at start: a bad
 params file stops the node with a message naming the key and a non-zero exit.
 State arrives with sensor-data QoS, the goal and every output are reliable
-(interfaces.md). The planning runs on its own thread (planning_core.py, the same
+(README, "The node"). The planning runs on its own thread (planning_core.py, the same
 core as ``dcc-planner walk``); ``dcc_planner/status`` says what it waits for, how
 each cycle went and which inputs were rejected, and why.
 """

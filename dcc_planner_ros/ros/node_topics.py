@@ -1,4 +1,4 @@
-"""The topics of interfaces.md: names, message types and QoS, in one place (node, walk log, tests)."""
+"""The node's topics: names, message types and QoS, in one place (node, walk log, tests)."""
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, WrenchStamped
@@ -25,7 +25,7 @@ def type_string(cls) -> str:
 
 
 def declare_topics(log) -> None:
-    """Every input and output topic of interfaces.md in an McapLog, with its type and offered QoS."""
+    """Every input and output topic of the node in an McapLog, with its type and offered QoS."""
     for topic, (msgtype, qos) in INPUT_TOPICS.items():
         log.add_topic(topic, msgtype, qos)
     for topic, cls in OUTPUT_TOPICS.items():
