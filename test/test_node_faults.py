@@ -177,7 +177,9 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
         time.sleep(0.01)
     rss1 = _rss_mb()
     rate["paused"] = True          # the load stops: once DDS has delivered, the kept state is the last one sent
-    time.sleep(1.0)
+    t_pause = time.monotonic()     # (the executor may wait on a warm cycle's Python work for a moment)
+    while planner.joints.stamp_ns != last_stamp["ns"] and time.monotonic() - t_pause < 5.0:
+        time.sleep(0.05)
     newest_kept = planner.joints.stamp_ns == last_stamp["ns"]
     rate["paused"] = False
     # the first plan comes from a shipped plan within a second; the warm cycles after it take seconds each
