@@ -17,10 +17,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.codegen import CompileStats, compile_functions
-from .model_check import random_configuration
 from ..core.robot_model import RobotModel, quat_xyzw_to_wxyz
 from ..core.settings import load_robot_settings
 from ..core.symbolic_model import SymbolicModel
+from .model_check import random_configuration
 
 
 def machine() -> dict:
@@ -284,7 +284,8 @@ def format_table(result: dict) -> str:
                              f"(converged {c['reference_cost']:.1f})  first control off by "
                              f"{c['first_control_difference']:.2f}  {c['status']}")
         elif "warm_cycle_s" in c:
-            start = "a shipped plan" if str(c["first_plan_attempts"][:1]).startswith("['library") else "cold"
+            first = c["first_plan_attempts"]
+            start = "a shipped plan" if first and first[0].startswith("library") else "cold"
             lines.append(f"{c['robot']:6s} {c['name']:58s} start-up {c['startup_s']:6.1f} s  first plan "
                          f"{c['first_plan_s']:6.1f} s ({c['cold_iterations']} it, {start})  warm median "
                          f"{c['warm_cycle_s']['median']:6.2f} s p95 {c['warm_cycle_s']['p95']:6.2f} s  "

@@ -118,7 +118,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     t0 = time.perf_counter()
     problem, args, cold = warm_start_point(settings)
     point_s = time.perf_counter() - t0
-    jac_fg, hess_lag, fg = sqp_functions(problem)
+    _, _, fg = sqp_functions(problem)
     nx, nu = problem.nx, problem.nu
     advance_s = settings.walk.advance_knots * problem.dt
     first_control = slice(nx, nx + nu)
@@ -174,14 +174,8 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
             opts["ipopt"] = {**opts["ipopt"], "max_iter": n}
             return ca.nlpsol(f"ipopt_{n}", "ipopt", problem._source, opts)
         run(f"Ipopt stopped after {n} iterations", truncated)
-    for n in (1, 2, 5):
-        def rti(n=n):
-            return ca.nlpsol(f"sqp_{n}", "sqpmethod", problem._source, {
-                "jac_fg": jac_fg, "hess_lag": hess_lag, "qpsol": "piqp", "convexify_strategy": "regularize",
-                "max_iter": n, "max_iter_ls": 0, "print_header": False, "print_iteration": False,
-                "print_status": False, "print_time": False, "calc_lam_p": False, "error_on_fail": False,
-                "qpsol_options": {"error_on_fail": False, "piqp": {"verbose": False}}})
-        run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", rti)
+    for n in (1, 2, 5):     # the planner's bounded cycle (solver.mode rti) with n steps
+        run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", lambda n=n: problem.rti_solver(n))
     # the initial state is fixed by rows in fatrop's form, so the shifted start's first knot is chi0
     nlp, inputs, structure = _fatrop_problem(problem, args)
     run("fatrop, stage structure given, 100 iterations at most",

@@ -514,7 +514,7 @@ class DCCProblem:
             source = self._horizon_nlp()
         self.compile_time_s = time.perf_counter() - t0
         self._source = source
-        self._solvers: dict = {}     # (warm, budget) -> Ipopt; "rti" -> the bounded cycle
+        self._solvers: dict = {}     # (warm, budget) -> Ipopt; ("rti", steps) -> the bounded cycle
         self.solver = self.nlp_solver(warm=False, budget=False)
         self._bounds()
 
@@ -542,18 +542,19 @@ class DCCProblem:
             self._solvers[key] = ca.nlpsol(name, "ipopt", self._source, self.ipopt_options(*key))
         return self._solvers[key]
 
-    def rti_solver(self) -> ca.Function:
-        """The bounded cycle (``solver.mode: rti``): ``solver.rti_steps`` full SQP steps through the same
-        compiled functions, each QP solved by piqp on the exact Hessian regularised to be convex."""
-        if "rti" not in self._solvers:
+    def rti_solver(self, steps: int | None = None) -> ca.Function:
+        """The bounded cycle (``solver.mode: rti``): `steps` (``solver.rti_steps``) full SQP steps through
+        the same compiled functions, each QP solved by piqp on the exact Hessian regularised to be convex."""
+        steps = self.settings.solver.rti_steps if steps is None else steps
+        if ("rti", steps) not in self._solvers:
             from .structured_nlp import sqp_functions
             jac_fg, hess_lag, _ = sqp_functions(self)
-            self._solvers["rti"] = ca.nlpsol("dcc_rti", "sqpmethod", self._source, {
+            self._solvers["rti", steps] = ca.nlpsol(f"dcc_rti_{steps}", "sqpmethod", self._source, {
                 "jac_fg": jac_fg, "hess_lag": hess_lag, "qpsol": "piqp", "convexify_strategy": "regularize",
-                "max_iter": self.settings.solver.rti_steps, "max_iter_ls": 0, "print_header": False,
+                "max_iter": steps, "max_iter_ls": 0, "print_header": False,
                 "print_iteration": False, "print_status": False, "print_time": False, "calc_lam_p": False,
                 "error_on_fail": False, "qpsol_options": {"error_on_fail": False, "piqp": {"verbose": False}}})
-        return self._solvers["rti"]
+        return self._solvers["rti", steps]
 
     def ipopt_options(self, warm: bool, budget: bool) -> dict:
         """nlpsol's options of the Ipopt solver `nlp_solver` builds."""

@@ -122,25 +122,28 @@ class PlanLibrary:
             if entry.fingerprint == self.fingerprint and entry.w.shape == (problem.n_w,):
                 self.entries.append(entry)
 
-    def _translated(self, entry: Entry, d: np.ndarray) -> np.ndarray:
-        """The entry's state or plan moved by d (x, y) on the ground."""
+    def _move(self, chi: np.ndarray, d: np.ndarray) -> None:
+        """Move a state (in place) by d (x, y) on the ground: its positions; nothing else changes."""
         P = self.problem
-        names = ["com", "p_B"] + ([] if P.kinematic_points else ["p"])
+        for name in ["com", "p_B"] + ([] if P.kinematic_points else ["p"]):
+            value = P.X.get_np(chi, name).copy()
+            value[:2] = value[:2] + (d[:, None] if value.ndim == 2 else d)
+            P.X.set_np(chi, name, value)
+
+    def _translated(self, entry: Entry, d: np.ndarray) -> np.ndarray:
+        """The entry's plan moved by d (x, y) on the ground, knot by knot."""
+        P = self.problem
         step = P.nx + P.nu
         w = entry.w.copy()
         for k in range(P.N + 1):
-            block = w[k * step:k * step + P.nx]
-            for name in names:
-                value = P.X.get_np(block, name).copy()
-                value[:2] = value[:2] + (d[:, None] if value.ndim == 2 else d)
-                P.X.set_np(block, name, value)
+            self._move(w[k * step:k * step + P.nx], d)     # a view: moved in w
         return w
 
     def state_distance(self, entry: Entry, chi: np.ndarray, centroid: np.ndarray) -> float:
         """The largest difference of chi from the entry's state moved under it, forces in units of m|g|."""
         P = self.problem
-        d = centroid - entry.centroid
-        ref = self._translated(entry, d)[:P.nx]
+        ref = entry.chi.copy()
+        self._move(ref, centroid - entry.centroid)
         diff = np.abs(chi - ref)
         scale = np.ones(P.nx)
         scale[P.X.slices["f"]] = 1.0 / (P.robot.mass * np.linalg.norm(GRAVITY))

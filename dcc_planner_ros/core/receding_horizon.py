@@ -53,6 +53,14 @@ class PlanCheck:
     max_contact_product: float       # h n^T f (eq. 8) at the knots after the first (the measured one) [N m]
 
 
+def _after(spent: Solution | None, sol: Solution) -> Solution:
+    """`sol`, the attempt that followed `spent`, with what `spent` took added to its time and iterations."""
+    if spent is not None:
+        sol.solve_time_s += spent.solve_time_s
+        sol.iterations += spent.iterations
+    return sol
+
+
 class RecedingHorizonPlanner:
     """Plans one horizon per cycle from the current state, towards a goal."""
 
@@ -269,10 +277,7 @@ class RecedingHorizonPlanner:
             refs.foot_yaw, refs.frame_rotation = now, Rz @ self._frame_standing
             sol = self._from_library(chi, refs, attempts)
             if sol is None or (not sol.success and sol.status not in STOPPED):
-                spent_s, spent_it = (sol.solve_time_s, sol.iterations) if sol is not None else (0.0, 0)
-                sol = self._cold_start(chi, refs, attempts)
-                sol.solve_time_s += spent_s
-                sol.iterations += spent_it
+                sol = _after(sol, self._cold_start(chi, refs, attempts))
         else:
             # the warm solve, its retries and the recovery share one budget of the planning thread's CPU
             # time, so that a cycle ends (with the previous plan or the standing reference if it failed)
@@ -296,25 +301,19 @@ class RecedingHorizonPlanner:
                                  rti=self.settings.solver.mode == "rti")
         attempts.append(sol.status)
         if not sol.success and sol.status not in STOPPED and self.settings.solver.mode == "rti":
-            spent_s, spent_it = sol.solve_time_s, sol.iterations     # the bounded cycle left it infeasible
-            sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True)
+            # the bounded cycle left it infeasible: Ipopt from the same shifted plan
+            sol = _after(sol, self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True))
             attempts.append(sol.status)
-            sol.solve_time_s += spent_s
-            sol.iterations += spent_it
         if not sol.success and sol.status not in STOPPED:
             w0 = sol.extra["start"]      # the same shifted plan (and feasible tail)
             shifted = Solution.unsolved(w0, *self.problem.unpack(w0), np.zeros_like(self.previous.lam_g),
                                         np.zeros_like(self.previous.lam_x), "shifted")
-            spent_s, spent_it = sol.solve_time_s, sol.iterations
-            sol = self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True)
+            sol = _after(sol, self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True))
             attempts.append(sol.status)
             if not sol.success and sol.status not in STOPPED \
                     and self.settings.solver.recovery == "cold-continuation":
-                spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
-                sol = self._continuation(chi, refs, shifted, warm=False, budget=True)
+                sol = _after(sol, self._continuation(chi, refs, shifted, warm=False, budget=True))
                 attempts.append(sol.status)
-            sol.solve_time_s += spent_s
-            sol.iterations += spent_it
         return sol
 
     # ------------------------------------------------------------------ independent checks

@@ -34,11 +34,11 @@ from msg_conversion.plan import plan_messages
 from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from_pose, joint_state_to_joints,
                                   odometry_to_base, stamp_to_ns)
 
-from .mcap_log import McapLog
-from .node_topics import OUTPUT_TOPICS, declare_topics
 from ..core.planning_core import PlanningCore, sole_placements
 from ..core.receding_horizon import Goal
 from ..core.settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
+from .mcap_log import McapLog
+from .node_topics import OUTPUT_TOPICS, declare_topics
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -189,10 +189,11 @@ class PlannerNode(Node):
             x, y, yaw = goal_from_pose(msg, self.settings.node.world_frame)
         except InputError as e:
             return self._reject("goal_pose", e)
+        goal = Goal(x, y, yaw)
         with self._wake:
-            if self.goal != Goal(x, y, yaw):     # a new goal: the time to its first plan starts (steady clock)
+            if self.goal != goal:     # a new goal: the time to its first plan starts (steady clock)
                 self._goal_received = time.monotonic()
-            self.goal = Goal(x, y, yaw)
+            self.goal = goal
             self._goal_changed = True
             self._wake.notify()
         self.get_logger().info(f"goal ({x:.3f}, {y:.3f}, yaw {yaw:.3f}) in {msg.header.frame_id}")
