@@ -29,6 +29,8 @@ dcc_planner:
       knots: 20
       # duration of one interval [s]
       dt: 0.1
+      # the state an interval's rows and costs read at its end: 'knot', the next knot's state; 'prediction', the Euler step of the dynamics from the interval's own state and control (equal on a plan that meets the dynamics), so that each interval depends on (x_k, u_k) alone: the stage form of Riccati solvers (docs/design.md) (knot | prediction)
+      interval_end: knot
     contact:
       # normal complementarity variant (dcc | hyperbolic | classical)
       normal: dcc
@@ -168,8 +170,10 @@ dcc_planner:
       cold_start_normal: dcc
       # how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result outside solver.constraint_tolerance is solved again by Ipopt) (converged | rti)
       mode: converged
-      # SQP steps of a warm cycle in solver.mode rti (full steps, piqp QPs, the exact Hessian regularised)
+      # SQP steps of a warm cycle in solver.mode rti (full steps)
       rti_steps: 5
+      # the QP of solver.mode rti: piqp, on the whole exact Hessian regularised by a multiple of the identity; hpipm, by Riccati recursion on the stage form (horizon.interval_end prediction), each stage's Hessian block with its eigenvalues clipped (core/stage_rti.py) (piqp | hpipm)
+      rti_qp: piqp
       # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     walk:

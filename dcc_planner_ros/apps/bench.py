@@ -125,6 +125,10 @@ PLANNER_CASES = {
     "exact Hessian, no plan library (the first plan a cold start)": {"solver.hessian": "exact",
                                                                      "solver.plan_library": ""},
     "exact Hessian, bounded cycle (5 SQP steps)": {"solver.hessian": "exact", "solver.mode": "rti"},
+    "exact Hessian, bounded cycle on the stage form (3 SQP steps, HPIPM)": {
+        "solver.hessian": "exact", "solver.mode": "rti", "solver.rti_qp": "hpipm", "solver.rti_steps": 3,
+        "horizon.interval_end": "prediction"},
+    "exact Hessian, stage form (Ipopt converged)": {"solver.hessian": "exact", "horizon.interval_end": "prediction"},
     "exact Hessian, held shift (the last knot repeated)": {"solver.hessian": "exact", "solver.shift": "hold"},
     "exact Hessian, contact points as states (44)": {"solver.hessian": "exact", "contact.points": "states"},
     "Gauss-Newton Hessian (structured, compiled)": {"solver.hessian": "gauss-newton"},
@@ -254,9 +258,7 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
             out["cases"] += planner_cases(robot, cycles=cycles, progress=progress, only=only)
         if "solvers" in suites:
             from .solver_bench import solver_cases
-            # in fatrop's stage form (solver_bench.solver_cases), DCC on its rate
-            rate = load_robot_settings(robot).replace(**{"contact.dcc_discretization": "rate"})
-            out["cases"] += solver_cases(rate, repeats=min(cycles, 3), progress=progress)
+            out["cases"] += solver_cases(load_robot_settings(robot), repeats=min(cycles, 3), progress=progress)
     if "scenarios" in suites:
         out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
     return out

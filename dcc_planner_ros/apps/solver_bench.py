@@ -9,8 +9,10 @@ functions:
 - Ipopt stopped after a few iterations;
 - ``sqpmethod`` with the ``piqp`` QP solver and the exact Hessian (regularised), as a real-time
   iteration: 1, 2 and 5 full steps, no line search;
-- ``fatrop``, with the stage structure given (x_k, u_k stage-wise, the constraints reordered
-  by stage), on an SX graph of the horizon that CasADi differentiates itself.
+- the stage form (``horizon.interval_end: prediction``): SQP steps with HPIPM's Riccati QP
+  (``solver.rti_qp: hpipm``, core/stage_rti.py), 1, 3 and 5 full steps;
+- ``fatrop`` on the stage form, with the stage structure given (x_k, u_k stage-wise, the
+  constraints reordered by stage), on an SX graph of the horizon that CasADi differentiates itself.
 
 Each is reported with its wall time, iterations, the constraint violation it leaves, its cost, and
 how far its first control (what the robot executes) is from the converged one.
@@ -109,12 +111,6 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     (the reference of the cost and of the first control)."""
     if settings.solver.derivatives != "structured":
         raise ValueError("the solvers bench calls the compiled library: solver.derivatives must be structured")
-    if settings.contact.normal != "dcc" or settings.contact.dcc_discretization != "rate":
-        # fatrop's stage form needs each interval's rows to depend on (x_k, u_k) only; the classical and
-        # hyperbolic conditions and DCC's finite difference read x_{k+1} (complementarity.STATE_AT_INTERVAL_END,
-        # DCC_DISCRETIZATIONS)
-        raise ValueError("the solvers bench runs the DCC variant on its rate (contact.normal dcc, "
-                         "contact.dcc_discretization rate)")
     t0 = time.perf_counter()
     problem, args, cold = warm_start_point(settings)
     point_s = time.perf_counter() - t0
@@ -138,7 +134,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
 
     def run(name: str, make, inputs: dict | None = None):
         if progress:
-            progress(len(out), 9, name)
+            progress(len(out), 12, name)
         case = {"name": f"solver: {name}", **base}
         walls = []
         try:
@@ -176,9 +172,17 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
         run(f"Ipopt stopped after {n} iterations", truncated)
     for n in (1, 2, 5):     # the planner's bounded cycle (solver.mode rti) with n steps
         run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", lambda n=n: problem.rti_solver(n))
+    # the stage form (horizon.interval_end prediction): the same point, each interval reading its end
+    # at the Euler step; a plan's cost and violation are measured on the problem above (the same on
+    # a plan that meets the dynamics)
+    stage = DCCProblem(problem.robot, settings.replace(**{"horizon.interval_end": "prediction",
+                                                          "solver.rti_qp": "hpipm"}))
+    for n in (1, 3, 5):
+        run(f"SQP real-time iteration, HPIPM on the stage form, {n} step{'s' if n > 1 else ''}",
+            lambda n=n: stage.rti_solver(n))
     # the initial state is fixed by rows in fatrop's form, so the shifted start's first knot is chi0
-    nlp, inputs, structure = _fatrop_problem(problem, args)
-    run("fatrop, stage structure given, 100 iterations at most",
+    nlp, inputs, structure = _fatrop_problem(stage, args)
+    run("fatrop on the stage form, 100 iterations at most",
         lambda: ca.nlpsol("fatrop", "fatrop", nlp, {**structure, "print_time": False, "error_on_fail": False,
                                                     "calc_lam_p": False,
                                                     "fatrop": {"print_level": 0, "max_iter": 100, "tol": 1e-3}}),

@@ -264,19 +264,10 @@ class DCCProblem:
             return sym.contact_positions(X.get(chi, "p_B"), X.get(chi, "rho"), X.get(chi, "s"))
 
         p = points_of(x)
-        if self.kinematic_points:
-            # the points' velocity over the interval: their displacement between its knots, as for
-            # points that are states (38), where p_k+1 = p_k + dt p', so that a point at rest is at
-            # the same place at both knots, not only at rest at the first (J_i(q) q' at one knot
-            # leaves the Euler step of the joints free to move it by O(dt^2 |q'|^2))
-            p_dot = (points_of(x_next) - p) / self.dt
-        else:
+        if not self.kinematic_points:
             u_p = U.get(u, "u_p")
             p_dot = ca.horzcat(*[planar_velocity(self.planar_kind, self.prm, FLAT.height(p[:, i]), u_p[:, i])
                                  for i in range(self.nc)])                                # (38), (30)-(31)
-        self.contact_kinematics = ca.Function("contact_kinematics", [x, u, x_next], [p, p_dot],
-                                              ["chi", "U", "chi_next"], ["p", "p_dot"])
-        self._contact_points = ca.Function("contact_points", [x], [p], ["chi"], ["p"])
 
         # ---- dynamics (37)-(43)
         force = ca.sum2(f)
@@ -286,6 +277,20 @@ class DCCProblem:
         point_rates = [] if self.kinematic_points else [ca.vec(p_dot)]                     # (38)
         chi_dot = ca.vertcat(ca.vec(u_f), *point_rates, h_dot, com_dot, p_B_dot, u_rho, u_s)  # (37),(42),(43)
         self.dynamics = ca.Function("dynamics", [x, u], [chi_dot], ["chi", "U"], ["chi_dot"])
+
+        # the state the interval's rows and costs read at its end (horizon.interval_end): the next
+        # knot, or the Euler step (37) from this interval's own state and control, which is the next
+        # knot on any plan that meets the dynamics, and makes the interval a stage of (x_k, u_k) alone
+        x_end = x + self.dt * chi_dot if self.settings.horizon.interval_end == "prediction" else x_next
+        if self.kinematic_points:
+            # the points' velocity over the interval: their displacement between its knots, as for
+            # points that are states (38), where p_k+1 = p_k + dt p', so that a point at rest is at
+            # the same place at both knots, not only at rest at the first (J_i(q) q' at one knot
+            # leaves the Euler step of the joints free to move it by O(dt^2 |q'|^2))
+            p_dot = (points_of(x_end) - p) / self.dt
+        self.contact_kinematics = ca.Function("contact_kinematics", [x, u, x_next], [p, p_dot],
+                                              ["chi", "U", "chi_next"], ["p", "p_dot"])
+        self._contact_points = ca.Function("contact_points", [x], [p], ["chi"], ["p"])
 
         # ---- equalities at a knot (44), (45), (47); (44) holds by construction for kinematic points
         point_rows = [] if self.kinematic_points else [ca.vec(p - sym.contact_positions(p_B, rho, s))]  # (44)
@@ -325,7 +330,7 @@ class DCCProblem:
         nu = ca.vertcat(v_B, omega_B, u_s)
         h_cmm = sym.centroidal_momentum(p_B, rho, s, nu)
         eq_interval = [h[3:6] - h_cmm[3:6]]                                                # (46)
-        p_B1, rho1, s1 = X.get(x_next, "p_B"), X.get(x_next, "rho"), X.get(x_next, "s")
+        p_B1, rho1, s1 = X.get(x_end, "p_B"), X.get(x_end, "rho"), X.get(x_end, "s")
         feet1 = sym.feet(p_B1, rho1, s1)
         if self.foot_twist:     # the planar DCC (29)-(31), once per foot
             for j, (foot, idx) in enumerate(self.feet_index.items()):
@@ -346,7 +351,7 @@ class DCCProblem:
         comp = []
         # the state the normal condition reads: the interval's start (DCC) or its end (classical,
         # hyperbolic), so that the last knot is constrained too (complementarity.STATE_AT_INTERVAL_END)
-        p_end, f_end = points_of(x_next), X.get(x_next, "f")
+        p_end, f_end = points_of(x_end), X.get(x_end, "f")
         p_n, f_n_state = (p_end, f_end) if STATE_AT_INTERVAL_END[self.normal_kind] else (p, f)
         for i in range(self.nc):
             if self.dcc_difference:                                                        # (14), between knots
@@ -382,7 +387,7 @@ class DCCProblem:
         # ---- costs (57)-(68): each term is 1/2 w |r|^2 of a residual r, at the interval's control
         #      and its end state, so the cost is 1/2 |r|^2 of the stacked weighted residuals (and
         #      J_r^T J_r is its Gauss-Newton Hessian)
-        fn = x_next
+        fn = x_end
         p1 = p_end
         h1 = X.get(fn, "h")
         target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
@@ -544,8 +549,12 @@ class DCCProblem:
 
     def rti_solver(self, steps: int | None = None) -> ca.Function:
         """The bounded cycle (``solver.mode: rti``): `steps` (``solver.rti_steps``) full SQP steps through
-        the same compiled functions, each QP solved by piqp on the exact Hessian regularised to be convex."""
+        the same compiled functions, each QP solved by piqp on the exact Hessian regularised to be convex,
+        or by HPIPM on the stage form (``solver.rti_qp``, stage_rti.StageRTI)."""
         steps = self.settings.solver.rti_steps if steps is None else steps
+        if ("rti", steps) not in self._solvers and self.settings.solver.rti_qp == "hpipm":
+            from .stage_rti import StageRTI
+            self._solvers["rti", steps] = StageRTI(self, steps)
         if ("rti", steps) not in self._solvers:
             from .structured_nlp import sqp_functions
             jac_fg, hess_lag, _ = sqp_functions(self)

@@ -115,6 +115,11 @@ class HorizonSettings:
 
     knots: int = param(20, "number of control intervals N in the horizon", lo=1, hi=200)
     dt: float = param(0.1, "duration of one interval", unit="s", lo=0.001, hi=1.0)
+    interval_end: str = param("knot", "the state an interval's rows and costs read at its end: 'knot', the "
+                              "next knot's state; 'prediction', the Euler step of the dynamics from the "
+                              "interval's own state and control (equal on a plan that meets the dynamics), "
+                              "so that each interval depends on (x_k, u_k) alone: the stage form of Riccati "
+                              "solvers (docs/design.md)", choices=("knot", "prediction"))
 
 
 @dataclass(frozen=True)
@@ -297,8 +302,11 @@ class SolverSettings:
     mode: str = param("converged", "how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a "
                       "bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result "
                       "outside solver.constraint_tolerance is solved again by Ipopt)", choices=("converged", "rti"))
-    rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps, piqp QPs, the exact "
-                           "Hessian regularised)", lo=1, hi=100)
+    rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps)", lo=1, hi=100)
+    rti_qp: str = param("piqp", "the QP of solver.mode rti: piqp, on the whole exact Hessian regularised by a "
+                        "multiple of the identity; hpipm, by Riccati recursion on the stage form "
+                        "(horizon.interval_end prediction), each stage's Hessian block with its eigenvalues "
+                        "clipped (core/stage_rti.py)", choices=("piqp", "hpipm"))
     recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
                           "plan without multipliers: none, or the cold start's continuation from the "
                           "shifted plan", choices=("none", "cold-continuation"))

@@ -117,9 +117,19 @@ def compiled_nlp_library(problem, hessian: str) -> str:
 
 def sqp_functions(problem) -> tuple[ca.Function, ca.Function, ca.Function]:
     """(jac_fg, hess_lag, fg) from the problem's compiled library, as ``sqpmethod`` takes them: f, its
-    gradient, g and its Jacobian; the Lagrangian's Hessian (symmetric); f and g."""
+    gradient, g and its Jacobian; the Lagrangian's Hessian (symmetric); f and g. With
+    ``solver.derivatives: casadi`` CasADi differentiates the horizon's expressions instead."""
     from .ocp import N_REFERENCE
     lib = problem._source
+    if isinstance(lib, dict):
+        x, p, f, g = lib["x"], lib["p"], lib["f"], lib["g"]
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+        jac_fg = ca.Function("jac_fg", [x, p], [f, ca.gradient(f, x), g, ca.jacobian(g, x)],
+                             ["x", "p"], ["f", "grad_f_x", "g", "jac_g_x"])
+        hess = ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0]
+        hess_lag = ca.Function("hess_lag", [x, p, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"],
+                               ["hess_gamma_x_x"])
+        return jac_fg, hess_lag, ca.Function("fg", [x, p], [f, g])
     x, p = ca.MX.sym("x", problem.n_w), ca.MX.sym("p", N_REFERENCE)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(problem.lbg))
     f, g = ca.external("nlp", lib)(x, p)
