@@ -187,8 +187,6 @@ dcc_planner:
       max_cycles: 200
       # cycles within tolerance, at rest, that count as reached
       settle_cycles: 3
-      # failed cycles in a row after which the walk gives up
-      max_failed_cycles: 10
     node:
       # frame of odometry poses, goals and every planned position
       world_frame: world
@@ -198,7 +196,7 @@ dcc_planner:
       max_state_age: 0.5
       # an estimated contact point this close to the ground, carrying force in the previous plan, is put on the ground [m]
       contact_height: 0.002
-      # failed solves in a row after which the node publishes the safe standing reference
+      # failed solves in a row after which the node publishes the safe standing reference and walk gives up (planning_core)
       max_consecutive_failures: 3
       # MCAP log of every input and output: a path, 'auto' (a new file under $ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none
       log: auto

@@ -16,8 +16,15 @@ from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint, MultiDOF
 from visualization_msgs.msg import Marker, MarkerArray
 
 from dcc_planner_ros.core.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
+from dcc_planner_ros.core.robot_model import quat_from_yaw
 
 from .state import stamp_to_ns
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    """The Quaternion message of a rotation by yaw about z (robot_model.quat_from_yaw)."""
+    w, x, y, z = (float(v) for v in quat_from_yaw(yaw))
+    return Quaternion(w=w, x=x, y=y, z=z)
 
 
 def _time(stamp_ns: int):
@@ -146,7 +153,7 @@ def footsteps(plan: PlanData):
     msg = _stamp_header(PoseArray(), plan)
     for _, x, y, yaw in plan.footsteps:
         msg.poses.append(Pose(position=Point(x=float(x), y=float(y), z=0.0),
-                              orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))))
+                              orientation=yaw_quaternion(yaw)))
     return msg
 
 
@@ -189,7 +196,7 @@ def markers(plan: PlanData, force_scale: float = 0.002) -> MarkerArray:
         cube = Marker(type=Marker.CUBE, action=Marker.ADD, ns="footsteps", id=j)
         cube.header.frame_id, cube.header.stamp = plan.frame_id, stamp
         cube.pose = Pose(position=Point(x=float(x), y=float(y), z=0.005),
-                         orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2))))
+                         orientation=yaw_quaternion(yaw))
         cube.scale = Vector3(x=0.19, y=0.09, z=0.01)
         cube.color.b, cube.color.a = 1.0, 0.5
         out.markers.append(cube)

@@ -61,7 +61,8 @@ def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, i
 
     from dcc_planner_ros.apps.demo import _both_feet_down, _feet_and_mass
     from dcc_planner_ros.core.ocp import DCCProblem
-    from dcc_planner_ros.core.plan_output import load_threshold, standing_plan
+    from dcc_planner_ros.core.contact_state import load_threshold
+    from dcc_planner_ros.core.plan_output import standing_plan
     from dcc_planner_ros.core.planner_state import standing_state
     from msg_conversion.plan import contact_forces, contact_points
 

@@ -25,3 +25,30 @@ def test_unknown_key_stops_node(tmp_path):
     out = subprocess.run([sys.executable, "-m", "dcc_planner_ros.ros.node", "--ros-args", "--params-file", str(bad)],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "weights.swng" in out.stderr
+
+
+def test_the_node_declares_what_it_reads_and_takes_the_shared_params_file():
+    """The shipped params file holds the command line's walk.* and toy.* too: the node takes the file,
+    declares its own groups with their descriptions, and leaves the others undeclared."""
+    import random
+
+    import rclpy
+
+    from dcc_planner_ros.core.settings import NODE_GROUPS, PARAMETERS, robot_config_path
+    from dcc_planner_ros.ros.node import PlannerNode
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.randint(100, 200),
+               args=["--ros-args", "--params-file", str(robot_config_path("icub")), "-p", "node.log:=''"])
+    node = PlannerNode(context=ctx)
+    try:
+        for name, spec in PARAMETERS.items():
+            assert node.has_parameter(name) == (name.split(".")[0] in NODE_GROUPS), name
+        assert not node.has_parameter("walk.max_cycles") and not node.has_parameter("toy.knots")
+        described = node.describe_parameters(["solver.rti_steps"])[0]
+        assert "SQP steps" in described.description and described.integer_range[0].from_value == 1
+        assert node.settings.solver.mode == "converged"
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

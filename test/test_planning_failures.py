@@ -38,6 +38,8 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_to_standing(icub_setti
         modes.append(r.info["mode"])
         assert not r.info["success"] and r.info["consecutive_failures"] == k and r.info["status"]
         assert _finite(r.plan) and r.plan.stamp_ns == stamp
+        if k < 3:   # the warm start shifted by the knots since the converged plan, each cycle's counted once
+            assert core.planner.knots_since_plan == 2 * k
         if r.info["mode"] == "previous-plan":
             # the last converged plan, shifted by the knots elapsed since it was made
             assert np.allclose(r.plan.joint_positions, np.concatenate(

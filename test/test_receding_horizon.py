@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
+from dcc_planner_ros.apps.walk import (WalkLogError, WalkRobot, both_feet_down, run_walk, state_from_walk_log,
+                                       walk_touchdowns)
+from dcc_planner_ros.core.contact_state import foot_down, touchdowns
 from dcc_planner_ros.core.ocp import DCCProblem
 from dcc_planner_ros.core.planner_state import standing_state
 from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
-from dcc_planner_ros.core.plan_output import foot_down
-from dcc_planner_ros.apps.walk import (KinematicRobot, WalkLogError, foot_contact, run_walk, state_from_walk_log, touchdowns,
-                                touchdowns_from)
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +57,7 @@ def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(probl
     c = planner.centroid(chi)
     sol = problem.solve(chi, planner.references(chi, Goal(c[0], c[1], 0.0)))
     assert sol.success, sol.status
-    new = KinematicRobot(problem, chi).follow(sol, 2)
+    new = WalkRobot(problem, chi).follow(sol.U, 2)
     X = problem.X
     assert np.abs(new - sol.X[2]).max() < 1e-3
     q = icub.pin_configuration(X.get_np(new, "p_B"), X.get_np(new, "rho"), X.get_np(new, "s"))
@@ -80,13 +80,13 @@ def test_touchdown_detection(problem):
     F = np.array([standing_forces, lifted_forces, standing_forces])
     threshold = 0.05 * problem.robot.mass * 9.81
     left = problem.feet_index["left"]
-    assert foot_contact(problem, chi, "left", threshold)
+    assert both_feet_down(problem, chi)
     assert list(foot_down(P, F, left, threshold)) == [True, False, True]
-    tds = touchdowns_from([0.0, 0.1, 0.2], P, F, problem.feet_index, threshold)
+    tds = touchdowns([0.0, 0.1, 0.2], P, F, problem.feet_index, threshold)
     assert len(tds) == 1 and tds[0]["foot"] == "left" and tds[0]["t"] == 0.2
     assert tds[0]["x"] == pytest.approx(landed_points[0, :4].mean())
     # the same from the planner's states: a standing walk touches nothing down
-    assert touchdowns(problem, [0.0, 0.1], [chi, chi]) == []
+    assert walk_touchdowns(problem, [0.0, 0.1], [chi, chi]) == []
 
 
 SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",
@@ -168,8 +168,9 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
 
 
 def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
-    """Every solve stopped after one iteration fails: the walk stops after walk.max_failed_cycles."""
-    settings = icub_settings.replace(**{"walk.max_cycles": 6, "walk.max_failed_cycles": 2,
+    """Every solve stopped after one iteration fails: the walk stops after node.max_consecutive_failures,
+    the failure policy of the node's loop (planning_core)."""
+    settings = icub_settings.replace(**{"walk.max_cycles": 6, "node.max_consecutive_failures": 2,
                                         "solver.max_iterations": 1, "solver.plan_library": ""})
     lines = []
     summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lines.append,
@@ -179,3 +180,15 @@ def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub
     assert summary["converged_plans"] == {}
     # no converged plan to follow: the robot held its standing state, the weight on its feet
     assert np.allclose(rec.states[-1], rec.states[0])
+
+
+def test_the_goal_counts_as_reached_after_settle_cycles_within_tolerance_on_both_feet(icub_settings):
+    from dcc_planner_ros.core.goal_monitor import GoalMonitor
+    w = icub_settings.walk
+    monitor = GoalMonitor(w)
+    near, off = 0.5 * w.goal_tolerance, 2 * w.goal_tolerance
+    updates = [(near, 0.0, True)] * (w.settle_cycles - 1) + [(near, 0.0, False)]      # a foot in the air
+    updates += [(off, 0.0, True), (near, 2 * w.yaw_tolerance, True)]                 # too far, turned
+    assert not any(monitor.update(*u) for u in updates)
+    assert [monitor.update(near, 0.0, True) for _ in range(w.settle_cycles)][-2:] == [False, True]
+    assert monitor.update(off, 0.0, True), "reached stays reached"

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.codegen import CompileStats, compile_functions
-from ..core.robot_model import RobotModel, quat_xyzw_to_wxyz
+from ..core.robot_model import RobotModel
 from ..core.settings import load_robot_settings
 from ..core.symbolic_model import SymbolicModel
 from .model_check import random_configuration
@@ -64,7 +64,7 @@ def model_cases(robot_name: str = "icub", batch: int = 200, repeats: int = 7, pr
     build_s = time.perf_counter() - t0
     rng = np.random.default_rng(1)
     qs = [random_configuration(robot, rng) for _ in range(batch)]
-    X = np.array([np.concatenate([q[0:3], quat_xyzw_to_wxyz(q[3:7]), q[7:][robot._to_model]]) for q in qs]).T
+    X = np.array([np.concatenate(robot.planner_state(q)) for q in qs]).T
     NU = rng.normal(size=(6 + robot.n_joints, batch))
     CompileStats.compile_s = 0.0
     compiled_values, compiled_jac = compile_functions([values, jacobians], f"bench_model_{robot_name}")

@@ -11,6 +11,8 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # Ipopt + MUMPS can deadlock with threads
 
+from ..core.complementarity import NORMAL_KINDS, PLANAR_KINDS  # noqa: E402  (after the thread setting)
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports bad arguments in one line and exits 2."""
@@ -47,7 +49,6 @@ def cmd_model_check(args) -> int:
 
 
 def cmd_toy(args) -> int:
-    from ..core.complementarity import NORMAL_KINDS
     from .progress import Progress
     from ..core.settings import load_robot_settings
     from .toy_problem import rest_checks, solve_toy
@@ -242,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("toy", help="the falling-mass problem of the report's section 4",
                        description="Solve the point mass falling onto the ground (eqs. 77-89).")
-    t.add_argument("--complementarity", default="dcc", choices=["dcc", "hyperbolic", "classical", "all"],
+    t.add_argument("--complementarity", default="dcc", choices=[*NORMAL_KINDS, "all"],
                    help="normal complementarity variant, or all three in one figure (default dcc)")
     t.add_argument("--sweep", action="store_true",
                    help="also run the authors' mass and initial-height sweeps for each variant")
@@ -256,9 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
                    help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
     w.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
-    w.add_argument("--complementarity", choices=["dcc", "hyperbolic", "classical"],
+    w.add_argument("--complementarity", choices=NORMAL_KINDS,
                    help="normal complementarity variant (default: the params file's)")
-    w.add_argument("--planar", choices=["tanh", "relaxed"], help="planar complementarity variant")
+    w.add_argument("--planar", choices=PLANAR_KINDS, help="planar complementarity variant")
     w.add_argument("--params", help="params file instead of config/<robot>.yaml")
     w.add_argument("--max-cycles", type=int, help="cycles before giving up (default: the params file's)")
     w.add_argument("--from-log", metavar="MCAP",

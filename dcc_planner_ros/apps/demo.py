@@ -12,7 +12,6 @@ writes ``summary.json`` (the walk's fields) and ``demo.png``.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -22,7 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.plan_output import foot_down, load_threshold
+from ..core.contact_state import foot_down, load_threshold, touchdowns
+from ..core.goal_monitor import GoalMonitor
+from ..core.robot_model import STANDARD_GRAVITY
+
+CHECKS = ("max_complementarity_residual", "max_com_consistency_error", "max_loaded_slip_speed_m_s",
+          "max_contact_product_N_m")
 from ..core.settings import load_settings
 
 
@@ -52,6 +56,7 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+    from msg_conversion.plan import yaw_quaternion
     from msg_conversion.state import stamp_to_ns
 
     settings = load_settings(params)
@@ -77,7 +82,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
                              lambda m: coms.__setitem__(stamp_to_ns(m.header.stamp), m), reliable)
     goal_pub = demo.create_publisher(PoseStamped, "goal_pose", 10)
     x, y, yaw = goal
-    rows, seen, settled, reached = [], 0, 0, False
+    rows, seen = [], 0
+    monitor = GoalMonitor(settings.walk)
     t0 = time.monotonic()
     last_goal = -1.0
     progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
@@ -95,34 +101,27 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
                 g.header.frame_id = settings.node.world_frame
                 g.header.stamp = demo.get_clock().now().to_msg()
                 g.pose.position.x, g.pose.position.y = float(x), float(y)
-                g.pose.orientation.z, g.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+                g.pose.orientation = yaw_quaternion(yaw)
                 goal_pub.publish(g)
                 last_goal = time.monotonic()
             cycles = int(values.get("cycles", 0))
             if cycles > seen and "solve_time_s" in values:
                 seen = cycles
                 row = {k: values.get(k) for k in ("mode", "status", "solve_time_s", "iterations",
-                                                    "distance_to_goal_m", "yaw_error_rad")}
+                                                    "distance_to_goal_m", "yaw_error_rad", *CHECKS)}
                 rows.append(row)
                 d, e = float(row["distance_to_goal_m"]), float(row["yaw_error_rad"])
                 progress(f"cycle {cycles:3d}  t {0.2 * cycles:5.1f} s  solve {float(row['solve_time_s']):6.2f} s  "
                          f"it {row['iterations']:>4}  {row['mode']:13s} distance to goal {d:.3f} m  "
                          f"yaw error {e:.3f} rad")
-                # as in walk: within tolerance, both feet on the ground, for settle_cycles cycles
-                # (measured: without the feet, a demo counted as reached with its left foot in mid-swing)
-                if d <= settings.walk.goal_tolerance and e <= settings.walk.yaw_tolerance and \
-                        _both_feet_down(points, forces, feet, threshold):
-                    settled += 1
-                    if settled >= settings.walk.settle_cycles:
-                        reached = True
-                        break
-                else:
-                    settled = 0
+                if monitor.update(d, e, _both_feet_down(points, forces, feet, threshold)):
+                    break
     finally:
         demo.destroy_node()
         rclpy.shutdown()
         node_rc, mock_rc = _stop(node), _stop(mock)
-    return _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass)
+    return _summary(settings, goal, out, rows, points, forces, coms, monitor.reached, node_rc, mock_rc, feet,
+                    mass)
 
 
 def _feet_and_mass(settings) -> tuple[dict, float]:
@@ -135,7 +134,7 @@ def _feet_and_mass(settings) -> tuple[dict, float]:
 
 def _both_feet_down(points, forces, feet, threshold) -> bool:
     """In the newest plan received, at its first knot, each foot bears load with its points down (walk's
-    foot_contact). The first knot is the state the node planned from, a cycle behind the walk's check,
+    both_feet_down). The first knot is the state the node planned from, a cycle behind the walk's check,
     and the forces message carries no stamp, so it is the newest received."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
     if not points or not forces:
@@ -150,7 +149,7 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
     _feet_and_mass."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
 
-    from .walk import plot_run, touchdowns_from
+    from .walk import plot_run
     threshold = load_threshold(mass)
     stamps = sorted(points)
     n = min(len(stamps), len(forces))
@@ -170,13 +169,15 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
         "real_time_factor": float(np.median(solve)) / advance,
         "iterations_median": float(np.median([int(r["iterations"]) for r in rows])) if rows else None,
         "failed_solves": sum(r["mode"] != "planning" for r in rows),
-        "touchdowns": touchdowns_from(t, P, F, feet, threshold) if n else [],
-        "max_complementarity_residual": None, "max_com_consistency_error": None,
+        "touchdowns": touchdowns(t, P, F, feet, threshold) if n else [],
+        # the node's checks of its converged plans, at every knot (planning_core.check_values)
+        **{k: max((float(r[k]) for r in rows if r["mode"] == "planning" and r.get(k) is not None),
+                  default=None) for k in CHECKS},
         "log": str(out / "demo.mcap"), "node_exit_code": node_rc, "mock_robot_exit_code": mock_rc,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if n:
         com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,
                          coms[s].poses[0].pose.position.z] if s in coms else [np.nan] * 3 for s in stamps[:n]])
-        plot_run(t, P, F, com, feet, mass * 9.81, summary, out / "demo.png")
+        plot_run(t, P, F, com, feet, mass * STANDARD_GRAVITY, summary, out / "demo.png")
     return summary

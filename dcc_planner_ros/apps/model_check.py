@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..core.robot_model import RobotModel, quat_xyzw_to_wxyz
+from ..core.robot_model import RobotModel
 from ..core.symbolic_model import SymbolicModel
 
 
@@ -28,11 +28,11 @@ def model_check(robot: RobotModel, samples: int = 100, seed: int = 0,
     m, d = robot.model, robot.data
     errors = {"com": 0.0, "cmm": 0.0, "feet_position": 0.0, "feet_rotation": 0.0}
     # columns of Pinocchio's map in config order: base 6, then joints
-    cols = np.concatenate([np.arange(6), 6 + robot._to_model])
+    cols = np.concatenate([np.arange(6), 6 + robot.joint_index])
     foot_ids = [m.getFrameId(robot.foot_frames[f]) for f in ("left", "right")]
     for k in range(samples):
         q = random_configuration(robot, rng)
-        p_B, rho_B, s = q[0:3], quat_xyzw_to_wxyz(q[3:7]), q[7:][robot._to_model]
+        p_B, rho_B, s = robot.planner_state(q)
         com_pin = pin.centerOfMass(m, d, q)
         cmm_pin = pin.computeCentroidalMap(m, d, q)[:, cols]
         pin.framesForwardKinematics(m, d, q)

@@ -27,29 +27,30 @@ import numpy as np
 
 from ..core.ocp import DCCProblem, bound_violation
 from ..core.planner_state import standing_state
-from ..core.receding_horizon import Goal, RecedingHorizonPlanner
-from ..core.robot_model import RobotModel
+from ..core.planning_core import PlanningCore
+from ..core.receding_horizon import Goal
 from ..core.settings import Settings
 from ..core.structured_nlp import sqp_functions
 
 
 def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
     """(problem, the warm cycle's solver arguments, its converged Ipopt result) of the second cycle."""
-    from .walk import KinematicRobot
+    from .walk import WalkRobot
 
-    problem = DCCProblem(RobotModel(settings.robot), settings)
-    planner = RecedingHorizonPlanner(problem)
+    core = PlanningCore(settings)
+    problem = core.problem
     chi = standing_state(problem)
-    robot = KinematicRobot(problem, chi)
+    robot = WalkRobot(problem, chi)
     goal = Goal(1.0, 0.0, 0.0)
     t0 = time.perf_counter()
-    cold = planner.plan(chi, goal)
+    first = core.advance(chi, goal, 0)
     cold_s = time.perf_counter() - t0
+    cold = first.solution
     if not cold.success:
         raise RuntimeError(f"the cold start failed ({cold.status}): no warm-start point")
     advance = settings.walk.advance_knots
-    chi = robot.follow(cold, advance)
-    refs = planner.references(chi, goal)
+    chi = robot.follow(first.U, advance)
+    refs = core.planner.references(chi, goal)
     args = problem.solve_arguments(chi, refs, cold, shift_knots=advance)
     return problem, args, {"cold_solve_s": cold_s, "cold_iterations": cold.iterations}
 

@@ -1,10 +1,10 @@
 """A closed-loop walk without ROS (``dcc-planner walk``): the planner and a kinematic robot.
 
-The kinematic robot follows the plan's references: it integrates the base and
-joint velocities of the first ``advance_knots`` intervals (eqs. 41-43), and its
-contact points, CoM and momentum are then recomputed from its own kinematics
-(eqs. 44-46). The contact forces, which a kinematic robot cannot produce, are
-the plan's. The planner re-solves from that state, warm-started.
+The walk runs the node's receding-horizon loop (planning_core.PlanningCore.advance) against a
+robot that follows the references: the mock robot's integrator (core.kinematic_robot) moves its
+base and joints under the velocities of the first ``advance_knots`` intervals (eqs. 41-43), and
+its forces, centroidal momentum and CoM follow the OCP's dynamics under the same controls
+(WalkRobot). The planner re-solves from that state, warm-started.
 """
 
 from __future__ import annotations
@@ -16,37 +16,44 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.ocp import DCCProblem, Solution, shifted_plan
-from ..core.plan_output import foot_down, load_threshold
+from ..core.contact_state import foot_down, load_threshold, touchdowns
+from ..core.goal_monitor import GoalMonitor
+from ..core.kinematic_robot import KinematicRobot
+from ..core.ocp import DCCProblem
 from ..core.planner_state import standing_state, state_from_estimate
-from ..core.receding_horizon import Goal, RecedingHorizonPlanner
-from ..core.robot_model import RobotModel
+from ..core.planning_core import PlanningCore, check_values
+from ..core.receding_horizon import Goal
+from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 
 
-class KinematicRobot:
-    """Follows the plan's references by integrating its control intervals (eqs. 37-43).
+class WalkRobot:
+    """The walk's robot: the kinematic robot (core.kinematic_robot) moves the base and the joints
+    under the plan's velocities; the rest of its state, which a kinematic robot does not produce
+    (forces, centroidal momentum, CoM), follows the OCP's dynamics (37)-(40) under the same controls.
 
-    The robot's state advances with the planner's own dynamics (forward Euler, as in the
-    OCP) under the plan's controls, from the robot's own current state; the quaternion is
-    re-normalised. A kinematic robot that recomputed its contact points from its joints would
-    put a loaded point a fraction of a millimetre above the ground (the plan's constraints hold
-    to 1e-4), and the DCC of the next solve's first interval then has no feasible force rate:
-    measured, every warm solve after the first step failed that way.
+    A robot that recomputed its contact points, CoM and momentum from its joints would put a loaded
+    point a fraction of a millimetre above the ground (the plan's constraints hold to 1e-4), and
+    the DCC of the next solve's first interval then has no feasible force rate: measured, every warm
+    solve after the first step failed that way. The node's estimate puts such points down instead
+    (planner_state.state_from_estimate).
     """
 
     def __init__(self, problem: DCCProblem, chi: np.ndarray):
         self.problem = problem
+        X = problem.X
+        self.kinematic = KinematicRobot(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), X.get_np(chi, "s"))
         self.chi = chi
 
-    def follow(self, sol: Solution, knots: int, start: int = 0) -> np.ndarray:
-        """Integrate intervals start..start+knots-1 of a plan from the robot's own state."""
-        P, X = self.problem, self.problem.X
+    def follow(self, U: np.ndarray, knots: int) -> np.ndarray:
+        """Integrate a plan's first `knots` intervals (controls U) from the robot's own state."""
+        P, X, Uc = self.problem, self.problem.X, self.problem.U
         chi = self.chi.copy()
-        for k in range(start, start + knots):
-            chi = chi + P.dt * np.asarray(P.dynamics(chi, sol.U[k])).ravel()
-            rho = X.get_np(chi, "rho")
-            X.set_np(chi, "rho", rho / np.linalg.norm(rho))
+        for u in U[:knots]:
+            chi = chi + P.dt * np.asarray(P.dynamics(chi, u)).ravel()
+            self.kinematic.step(P.dt, Uc.get_np(u, "v_B"), Uc.get_np(u, "u_rho"), Uc.get_np(u, "u_s"))
+            for name in ("p_B", "rho", "s"):
+                X.set_np(chi, name, getattr(self.kinematic, name))
         self.chi = chi
         return chi
 
@@ -91,40 +98,22 @@ def plan_check_maxima(checks: list) -> dict:
     """The largest residuals and errors of a set of plan checks (receding_horizon.PlanCheck)."""
     if not checks:
         return {}
-    return {"max_complementarity_residual": max(c.max_complementarity_residual for c in checks),
-            "max_com_consistency_error": max(c.max_com_consistency_error for c in checks),
-            "max_contact_point_error": max(c.max_contact_point_error for c in checks),
-            "max_friction_violation": max(c.max_friction_violation for c in checks),
-            "max_loaded_slip_speed_m_s": max(c.max_loaded_slip_speed for c in checks),
-            "max_contact_product_N_m": max(c.max_contact_product for c in checks)}
+    values = [check_values(c) for c in checks]
+    return {k: max(v[k] for v in values) for k in values[0]}
 
 
-def foot_contact(problem: DCCProblem, chi: np.ndarray, foot: str, threshold: float) -> bool:
-    """A foot is in contact when its normal force exceeds `threshold` [N] and its points are down."""
-    return bool(foot_down(problem.points(chi), problem.X.get_np(chi, "f"), problem.feet_index[foot],
-                          threshold))
+def both_feet_down(problem: DCCProblem, chi: np.ndarray) -> bool:
+    """Both feet loaded with their points on the ground (contact_state.foot_down)."""
+    P, F = problem.points(chi), problem.X.get_np(chi, "f")
+    threshold = load_threshold(problem.robot.mass)
+    return all(bool(foot_down(P, F, idx, threshold)) for idx in problem.feet_index.values())
 
 
-def touchdowns_from(times, P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) -> list[dict]:
-    """Each lift-off then touch-down of a foot, with where it landed; P, F are (T, 3, n_c)."""
-    out = []
-    for foot, idx in feet_index.items():
-        was = True
-        for t, p, f in zip(times, P, F):
-            now = bool(foot_down(p, f, idx, threshold))
-            if now and not was:
-                c = p[:, idx].mean(axis=1)
-                out.append({"foot": foot, "t": float(t), "x": float(c[0]), "y": float(c[1])})
-            was = now
-    return sorted(out, key=lambda d: d["t"])
-
-
-def touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
-    """Touchdowns of a sequence of planner states."""
-    X = problem.X
-    P = problem.points(np.array(states))
-    F = np.array([X.get_np(c, "f") for c in states])
-    return touchdowns_from(times, P, F, problem.feet_index, load_threshold(problem.robot.mass))
+def walk_touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:
+    """Touchdowns of a sequence of planner states (contact_state.touchdowns)."""
+    F = problem.X.get_np(np.array(states), "f")
+    return touchdowns(times, problem.points(np.array(states)), F, problem.feet_index,
+                      load_threshold(problem.robot.mass))
 
 
 class WalkLog:
@@ -139,25 +128,26 @@ class WalkLog:
 
     def goal(self, goal: Goal, stamp_ns: int) -> None:
         from geometry_msgs.msg import PoseStamped
+
+        from msg_conversion.plan import yaw_quaternion
         g = PoseStamped()
         g.header.frame_id = self.settings.node.world_frame
         g.header.stamp.sec, g.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         g.pose.position.x, g.pose.position.y = goal.x, goal.y
-        g.pose.orientation.z, g.pose.orientation.w = np.sin(goal.yaw / 2), np.cos(goal.yaw / 2)
+        g.pose.orientation = yaw_quaternion(goal.yaw)
         self.log.write("goal_pose", g, stamp_ns)
 
-    def cycle(self, chi: np.ndarray, X: np.ndarray, U: np.ndarray, stamp_ns: int, holding: bool = False) -> None:
-        """One cycle: the robot's state chi and the plan (states X, controls U) it follows from now, or,
-        `holding`, a failed plan it does not follow (the robot then holds its state, at rest)."""
+    def cycle(self, chi: np.ndarray, plan, holding: bool = False) -> None:
+        """One cycle: the robot's state chi and the references (a PlanData) it follows from now, or,
+        `holding`, the standing reference (the robot then holds its state, at rest)."""
         from msg_conversion.plan import plan_messages
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import JointState
 
         from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
-        from ..core.plan_output import plan_data
         from ..core.planning_core import sole_placements
         P, ns = self.problem, self.settings.node
-        plan = plan_data(P, X, U, stamp_ns, ns.world_frame)
+        stamp_ns = plan.stamp_ns
         js, odom = JointState(), Odometry()
         # the pose is the robot's own; the velocities are those it executes now, the plan's first
         still = 0.0 if holding else 1.0
@@ -224,10 +214,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``.
     """
     t_start = time.perf_counter()
-    if problem is None:
-        problem = DCCProblem(RobotModel(settings.robot), settings)
+    core = PlanningCore(settings, problem)
+    problem, planner = core.problem, core.planner
     startup_s = time.perf_counter() - t_start
-    planner = RecedingHorizonPlanner(problem)
     start = "standing"
     if start_log is None:
         chi = standing_state(problem)
@@ -235,53 +224,40 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         chi, cycle = state_from_walk_log(problem, start_log[0], start_log[1], settings.node.contact_height)
         start = {"log": str(start_log[0]), "cycle": cycle}
         progress(f"starting from cycle {cycle} of {start_log[0]}")
-    robot = KinematicRobot(problem, chi)
-    w = settings.walk
-    advance = w.advance_knots
+    robot = WalkRobot(problem, chi)
+    monitor = GoalMonitor(settings.walk)
+    advance = settings.walk.advance_knots
     rec = WalkRecord()
     rec.t.append(0.0)
     rec.states.append(chi)
-    settled = 0
-    reached = False
     failed = 0
     t = 0.0
-    committed, offset = None, 0
-    failed_in_row = 0
     walk_log = WalkLog(out / "walk.mcap", problem, settings) if out is not None and log else None
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
         walk_log.goal(goal, t0_ns)
-    for cycle in range(w.max_cycles):
-        sol = planner.plan(chi, goal)
-        # the plan the robot follows from now: this one, or after a failed solve the last converged
-        # one from the knot it has reached, while that plan lasts; else none, and the robot holds
-        if sol.success:
-            committed, offset = sol, 0
-        elif committed is not None:
-            offset += advance
-            if offset + advance > problem.N:
-                committed = None
+    for cycle in range(settings.walk.max_cycles):
+        # the receding-horizon loop of the node (planning_core): the plan the robot follows from now,
+        # after a failed solve the last converged one from the knot it has reached while it lasts, or
+        # with none the standing reference, which the robot holds
+        result = core.advance(chi, goal, t0_ns + int(round(t * 1e9)))
+        sol = result.solution
+        holding = result.info["mode"] == "standing"
         if walk_log is not None:
-            if committed is None:      # holding: the failed plan is logged, with the robot at rest
-                walk_log.cycle(chi, sol.X, sol.U, t0_ns + int(round(t * 1e9)), holding=True)
-            else:
-                # (logged unshifted, the state's velocities would lag the robot)
-                walk_log.cycle(chi, *shifted_plan(committed.X, committed.U, offset), t0_ns + int(round(t * 1e9)))
+            walk_log.cycle(chi, result.plan, holding=holding)
         if not sol.success:
             failed += 1
-        failed_in_row = 0 if sol.success else failed_in_row + 1
-        check = planner.check(sol)
         rec.solve_time_s.append(sol.solve_time_s)
         rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
         rec.inertia_corrections.append(sol.extra.get("inertia_corrections", 0))
         rec.shift_time_s.append(sol.extra.get("shift_time_s", 0.0))
         rec.iterations.append(sol.iterations)
         rec.status.append(sol.status)
-        rec.checks.append(check)
+        rec.checks.append(result.check)
         rec.success.append(sol.success)
         rec.attempts.append(list(sol.extra.get("attempts", [])))
         rec.plans.append(sol.X)
-        chi = robot.chi if committed is None else robot.follow(committed, advance, start=offset)
+        chi = robot.chi if holding else robot.follow(result.U, advance)
         t += advance * problem.dt
         dist, yaw_err = planner.goal_errors(chi, goal)
         rec.t.append(t)
@@ -291,17 +267,12 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             if "shift_iterations" in sol.extra else ""
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
-        if failed_in_row >= w.max_failed_cycles:
-            progress(f"giving up: {failed_in_row} failed cycles in a row")
+        if core.failures >= settings.node.max_consecutive_failures:
+            progress(f"giving up: {core.failures} failed cycles in a row")
             break
-        both_down = all(foot_contact(problem, chi, f, load_threshold(problem.robot.mass)) for f in ("left", "right"))
-        if dist <= w.goal_tolerance and yaw_err <= w.yaw_tolerance and both_down:
-            settled += 1
-            if settled >= w.settle_cycles:
-                reached = True
-                break
-        else:
-            settled = 0
+        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
+            break
+    reached = monitor.reached
     dist, yaw_err = planner.goal_errors(chi, goal)
     times = np.array(rec.solve_time_s)
     summary = {
@@ -315,7 +286,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "real_time_factor": float(np.median(times)) / (advance * problem.dt),
         "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
         **iteration_costs(rec),
-        "touchdowns": touchdowns(problem, rec.t, rec.states),
+        "touchdowns": walk_touchdowns(problem, rec.t, rec.states),
         # the checks of every solve (a loaded foot should not slide: the relaxed planar condition
         # (102) lets it, measured), then over the converged plans alone, the ones the robot followed
         # (a failed solve's plan is not: the previous plan is, shifted)
@@ -343,7 +314,7 @@ def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -
     P = problem.points(np.array(rec.states))
     F = np.array([X.get_np(c, "f") for c in rec.states])
     com = np.array([X.get_np(c, "com") for c in rec.states])
-    plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * 9.81, summary, path)
+    plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * STANDARD_GRAVITY, summary, path)
 
 
 def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet: dict, weight: float,

@@ -16,8 +16,6 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-NORMAL_KINDS: tuple[str, ...] = ("dcc", "hyperbolic", "classical")
-PLANAR_KINDS: tuple[str, ...] = ("tanh", "relaxed")
 
 
 @dataclass(frozen=True)
@@ -43,7 +41,7 @@ FLAT = Terrain()
 # read at the start, the last knot's state was left free, and every classical and hyperbolic plan
 # of a walk lifted both feet 1 cm at the last knot with 50 N still on a point (measured). At the
 # end, every knot after the initial (measured) one is constrained, the last included.
-STATE_AT_INTERVAL_END: dict[str, bool] = {"dcc": False, "hyperbolic": True, "classical": True}
+# (NormalCondition.reads_interval_end; STATE_AT_INTERVAL_END below, by name)
 
 # How DCC (14) is imposed on an interval of the discretized problem (settings.contact.dcc_discretization).
 # "rate" (the default) bounds zeta = d/dt(h n^T f) at the interval's start, under the interval's
@@ -129,29 +127,83 @@ def interval_normal_residual(kind: str, discretization: str, prm: Complementarit
     return r
 
 
-def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):
-    """The normal complementarity constraint of one contact point, as (g, lower, upper).
+class NormalCondition:
+    """One normal complementarity variant of a contact point: its constraint (g, lower, upper),
+    which knot of an interval it reads (STATE_AT_INTERVAL_END above), and its numeric residual.
 
     ``h`` is the point's height h(p), ``f_n`` the normal force n^T f, ``h_dot``
     and ``f_n_dot`` their time derivatives along the dynamics. On flat ground
     ``h_dot = p_z'`` and ``f_n_dot = u_f,z``; in general they come from the
     chain rule of eq. (12) (see :func:`normal_rates`).
     """
-    if kind == "dcc":
-        # eq. (14): zeta <= -K_bs phi + eps, with zeta = d/dt(h n^T f) of eq. (12)
+
+    name = ""
+    reads_interval_end = False
+
+    def constraint(self, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):
+        raise NotImplementedError
+
+    def residual(self, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot) -> np.ndarray:
+        """How far each point violates the inequality (0 where it holds), numerically."""
+        g, _, ub = self.constraint(prm, ca.DM(h), ca.DM(f_n), ca.DM(h_dot), ca.DM(f_n_dot))
+        return np.maximum(np.asarray(ca.DM(g)).ravel() - ub, 0.0)
+
+
+class DynamicComplementarity(NormalCondition):
+    """DCC, eq. (14): zeta <= -K_bs phi + eps, with zeta = d/dt(h n^T f) of eq. (12)."""
+
+    name = "dcc"
+
+    def constraint(self, prm, h, f_n, h_dot, f_n_dot):
         zeta = h_dot * f_n + h * f_n_dot
         g = zeta + prm.dcc_gain * complementarity_product(h, f_n)
         return g, -ca.inf, prm.dcc_epsilon
-    if kind == "hyperbolic":
-        # eq. (21)-(22) as corrected (the report's errata):
-        # -M_f <= f_n' <= -K_fz (1 - delta) f_n + delta M_f,  delta = sech(k_h h)   (eq. 20)
+
+
+class HyperbolicComplementarity(NormalCondition):
+    """Eqs. (21)-(22) as corrected (the report's errata):
+    -M_f <= f_n' <= -K_fz (1 - delta) f_n + delta M_f,  delta = sech(k_h h)   (eq. 20)."""
+
+    name = "hyperbolic"
+    reads_interval_end = True
+
+    def constraint(self, prm, h, f_n, h_dot, f_n_dot):
         delta = sech(prm.hyperbolic_scaling * h)
         g = f_n_dot + prm.hyperbolic_gain * (1 - delta) * f_n - delta * prm.max_force_rate
         return g, -ca.inf, 0.0
-    if kind == "classical":
-        # eq. (9): relaxed complementarity h n^T f <= eps
+
+
+class ClassicalComplementarity(NormalCondition):
+    """Eq. (9): the relaxed complementarity h n^T f <= eps."""
+
+    name = "classical"
+    reads_interval_end = True
+
+    def constraint(self, prm, h, f_n, h_dot, f_n_dot):
         return complementarity_product(h, f_n), -ca.inf, prm.classical_epsilon
-    raise ValueError(f"unknown normal complementarity '{kind}' (expected one of {', '.join(NORMAL_KINDS)})")
+
+
+NORMAL_CONDITIONS: dict[str, NormalCondition] = {c.name: c for c in (
+    DynamicComplementarity(), HyperbolicComplementarity(), ClassicalComplementarity())}
+NORMAL_KINDS: tuple[str, ...] = tuple(NORMAL_CONDITIONS)
+STATE_AT_INTERVAL_END: dict[str, bool] = {name: c.reads_interval_end for name, c in NORMAL_CONDITIONS.items()}
+
+
+def _variant(variants: dict, kind: str, what: str):
+    """A variant by name, or a ValueError naming the known ones."""
+    if kind not in variants:
+        raise ValueError(f"unknown {what} complementarity '{kind}' (expected one of {', '.join(variants)})")
+    return variants[kind]
+
+
+def normal_condition(kind: str) -> NormalCondition:
+    """The normal variant by name (settings.contact.normal)."""
+    return _variant(NORMAL_CONDITIONS, kind, "normal")
+
+
+def normal_complementarity(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot):
+    """The normal complementarity constraint of one contact point, as (g, lower, upper)."""
+    return normal_condition(kind).constraint(prm, h, f_n, h_dot, f_n_dot)
 
 
 def normal_rates(terrain: Terrain, p, f, p_dot, f_dot):
@@ -165,19 +217,55 @@ def normal_rates(terrain: Terrain, p, f, p_dot, f_dot):
     return tuple(rates(p, f, p_dot, f_dot))   # p, f may be expressions (kinematic contact points)
 
 
-def planar_velocity(kind: str, prm: ComplementarityParameters, h, u_p):
-    """Contact-point velocity p' from its control u_p (eqs. 23, 30-31).
+class PlanarCondition:
+    """One planar complementarity variant of a contact point: the point's velocity p' from its
+    control u_p (eqs. 23, 30-31), and the rows it adds to the interval (None: none)."""
 
-    ``tanh``: T(p) = R_plane diag(tanh(k_t h), tanh(k_t h), 1) -- a point slides
-    only when it is off the ground (the planar DCC of section 3.1, flat ground,
-    R_plane = I). ``relaxed``: p' = u_p and eq. (102) is added instead.
-    """
-    if kind == "tanh":
+    name = ""
+
+    def velocity(self, prm: ComplementarityParameters, h, u_p):
+        raise NotImplementedError
+
+    def constraint(self, prm: ComplementarityParameters, p_dot, f):
+        return None
+
+
+class TanhPlanar(PlanarCondition):
+    """T(p) = R_plane diag(tanh(k_t h), tanh(k_t h), 1): a point slides only when it is off the
+    ground (the planar DCC of section 3.1, flat ground, R_plane = I)."""
+
+    name = "tanh"
+
+    def velocity(self, prm, h, u_p):
         scale = ca.tanh(prm.planar_scaling * h)
         return ca.vertcat(scale * u_p[0], scale * u_p[1], u_p[2])
-    if kind == "relaxed":
+
+
+class RelaxedPlanar(PlanarCondition):
+    """p' = u_p, with eq. (102): -eps_p <= diag(t^T p') t^T f <= eps_p."""
+
+    name = "relaxed"
+
+    def velocity(self, prm, h, u_p):
         return u_p
-    raise ValueError(f"unknown planar complementarity '{kind}' (expected one of {', '.join(PLANAR_KINDS)})")
+
+    def constraint(self, prm, p_dot, f):
+        g = ca.vertcat(p_dot[0] * f[0], p_dot[1] * f[1])
+        return g, -prm.planar_epsilon * ca.DM.ones(2), prm.planar_epsilon * ca.DM.ones(2)
+
+
+PLANAR_CONDITIONS: dict[str, PlanarCondition] = {c.name: c for c in (TanhPlanar(), RelaxedPlanar())}
+PLANAR_KINDS: tuple[str, ...] = tuple(PLANAR_CONDITIONS)
+
+
+def planar_condition(kind: str) -> PlanarCondition:
+    """The planar variant by name (settings.contact.planar)."""
+    return _variant(PLANAR_CONDITIONS, kind, "planar")
+
+
+def planar_velocity(kind: str, prm: ComplementarityParameters, h, u_p):
+    """Contact-point velocity p' from its control u_p (eqs. 23, 30-31), by variant."""
+    return planar_condition(kind).velocity(prm, h, u_p)
 
 
 # How sharply the planar condition of a rigid foot (:func:`foot_planar_dcc`) picks its lowest points
@@ -214,16 +302,10 @@ def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, y
 
 
 def planar_complementarity(kind: str, prm: ComplementarityParameters, p_dot, f):
-    """Eq. (102) for the relaxed variant: -eps_p <= diag(t^T p') t^T f <= eps_p; nothing for tanh."""
-    if kind == "tanh":
-        return None
-    if kind == "relaxed":
-        g = ca.vertcat(p_dot[0] * f[0], p_dot[1] * f[1])
-        return g, -prm.planar_epsilon * ca.DM.ones(2), prm.planar_epsilon * ca.DM.ones(2)
-    raise ValueError(f"unknown planar complementarity '{kind}'")
+    """The rows a planar variant adds: eq. (102) for the relaxed one; nothing for tanh."""
+    return planar_condition(kind).constraint(prm, p_dot, f)
 
 
 def normal_residual(kind: str, prm: ComplementarityParameters, h, f_n, h_dot, f_n_dot) -> np.ndarray:
     """How far each point violates its normal complementarity inequality (0 where it holds), numerically."""
-    g, _, ub = normal_complementarity(kind, prm, ca.DM(h), ca.DM(f_n), ca.DM(h_dot), ca.DM(f_n_dot))
-    return np.maximum(np.asarray(ca.DM(g)).ravel() - ub, 0.0)
+    return normal_condition(kind).residual(prm, h, f_n, h_dot, f_n_dot)

@@ -34,14 +34,14 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from . import costs
 from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, contact_product, dcc_difference,
-                              foot_planar_dcc, lowest_point_weights, normal_complementarity, normal_rates,
-                              planar_complementarity, planar_velocity)
-from .robot_model import RobotModel
+                              foot_planar_dcc, normal_complementarity, normal_rates, planar_complementarity,
+                              planar_velocity)
+from .robot_model import GRAVITY, RobotModel
 from .settings import Settings
 from .symbolic_model import SymbolicModel, quat_rate_map, rotation_from_quat
 
-GRAVITY = np.array([0.0, 0.0, -9.81])  # g_vec [m/s^2]
 
 
 # ============================================================================ layout
@@ -100,8 +100,17 @@ class References:
                                np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation]])
 
 
-N_REFERENCE = 2 + 2 + 3 + 2 + 9 + 1 + 1
-REF_SETTLE, REF_RELAXATION = N_REFERENCE - 2, N_REFERENCE - 1   # their places in the vector
+# the references' places in the NLP's parameter vector (References.vector)
+REFERENCE = Layout()
+REFERENCE.add("centroid_target", 2)
+REFERENCE.add("foot_yaw", 2)               # (cos, sin)
+REFERENCE.add("com_velocity", 3)
+REFERENCE.add("travel_yaw", 2)             # (cos, sin)
+REFERENCE.add("frame_rotation", 3, 3)
+REFERENCE.add("settle", 1)
+REFERENCE.add("relaxation", 1)
+N_REFERENCE = REFERENCE.size
+REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
 
 
 @dataclass
@@ -307,12 +316,8 @@ class DCCProblem:
         R_right = feet[3]
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
         height_diff = p_left[2] - p_right[2]                                               # (54)
-        # capturability (not in the report, which leaves the horizon's end open): the
-        # instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), towards the centre of
-        # pressure at the last knot (a terminal cost), so that no plan ends falling
-        omega0 = ca.sqrt(9.81 / ca.fmax(com[2], 0.05))
-        cop = ca.mtimes(p[0:2, :], f[2, :].T) / ca.fmax(ca.sum2(f[2, :]), 1.0)
-        capture = com[0:2] + h[0:2] / (m * omega0) - cop
+        # capturability at the last knot (a terminal cost, costs.capture_point_residual)
+        capture = costs.capture_point_residual(com, h, p, f, m)
         # (52) h(p_i) >= 0: a bound on a point state, a row on kinematic points
         heights = [p[2, :].T] if self.kinematic_points else []
         ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], *heights)      # (49),(52)-(56)
@@ -341,9 +346,9 @@ class DCCProblem:
                                           U.get(u, "u_foot")[:, j])
                 eq_interval.append(g)
         eq_interval = ca.vertcat(*eq_interval)
-        # The relaxations are scaled by ref[-1] (1 = the configured values): a continuation from a
-        # looser contact model towards the configured one, used for cold starts (see solve).
-        relax = ref[REF_RELAXATION]
+        # The relaxations are scaled by the reference 'relaxation' (1 = the configured values): a
+        # continuation from a looser contact model towards the configured one, for cold starts.
+        relax = REFERENCE.get(ref, "relaxation")
         prm = self.prm
         prm_relaxed = ComplementarityParameters(
             prm.dcc_gain, relax * prm.dcc_epsilon, prm.hyperbolic_scaling / relax, prm.hyperbolic_gain,
@@ -389,65 +394,39 @@ class DCCProblem:
         #      J_r^T J_r is its Gauss-Newton Hessian)
         fn = x_end
         p1 = p_end
-        h1 = X.get(fn, "h")
-        target, yaw_c, yaw_s = ref[0:2], ref[2], ref[3]
-        xdot_ref, tr_c, tr_s = ref[4:7], ref[7], ref[8]
-        R_ref = ca.reshape(ref[9:18], 3, 3)
-        centroid = ca.sum2(p1) / self.nc
-        r_p = centroid[0:2] - target                                                        # (57)
-        R_travel = ca.vertcat(ca.horzcat(tr_c, -tr_s, 0), ca.horzcat(tr_s, tr_c, 0), ca.horzcat(0, 0, 1))
-        r_hp = ca.sqrt(ca.DM(wts.com_velocity_axes)) * (R_travel.T @ (h1[0:3] - m * xdot_ref))  # (58)
-        R_err = R_ref.T @ sym.frame_rotation(p_B1, rho1, s1)
-        q_w = 0.5 * ca.sqrt(ca.fmax(1 + ca.trace(R_err), 1e-9))
-        q_v = ca.vertcat(R_err[2, 1] - R_err[1, 2], R_err[0, 2] - R_err[2, 0], R_err[1, 0] - R_err[0, 1]) / (4 * q_w)
-        r_frame = ca.vertcat(q_w - 1, q_v)                                                  # (62): quat(R~) - I_q
-        r_rho = u_rho                                                                       # (63), u_rho* = 0
-        r_f = []
-        for idx in self.feet_index.values():
-            # the forces acting during the interval (those at its start): the last knot's forces act
-            # on no interval, and a cost on them alone would leave them free to leave the weight
-            total = ca.sum2(f[:, idx])
-            r_f += [f[:, i] - total / len(idx) for i in idx]                               # (64), alpha = 1/n_p
-        r_f = ca.vertcat(*r_f)
-        posture = ca.DM(robot.settings.posture)
-        r_s = u_s + wts.joint_posture_gain * (s1 - posture)                                 # (65)
-        if self.foot_twist:
-            # (66) on the foot's twist control, as on its n_p points' controls moving with it
-            r_swing = ca.vertcat(*[np.sqrt(len(idx)) * (ca.dot(lowest_point_weights(p[2, idx].T), p[2, idx].T)
-                                                        - tgt.swing_height) * U.get(u, "u_foot")[:, j]
-                                   for j, idx in enumerate(self.feet_index.values())])
-        else:   # (66) on the points' controls (their velocities, for kinematic points)
+        R = REFERENCE
+        centroid = costs.centroid(p1)
+        if self.foot_twist:   # (66) and (67) on the feet's twist controls; (67) also on the points' rise
+            u_foot = U.get(u, "u_foot")
+            r_swing = costs.foot_swing_residual(p[2, :].T, u_foot, self.feet_index, tgt.swing_height)
+            r_up = ca.vertcat(*[np.sqrt(len(idx)) * u_foot[:, j] for j, idx in enumerate(self.feet_index.values())],
+                              p_dot[2, :].T)
+        else:   # on the points' controls (their velocities, for kinematic points)
             planar_rate = p_dot if self.kinematic_points else u_p
-            r_swing = ca.vertcat(*[(p[2, i] - tgt.swing_height) * planar_rate[0:2, i] for i in range(self.nc)])
-        r_yaw = []
-        for R in (feet1[1], feet1[3]):
-            l_o, l_perp = R[0:2, 0], R[0:2, 1]
-            r_yaw += [-yaw_s * l_o[0] + yaw_c * l_o[1], yaw_c * l_perp[0] + yaw_s * l_perp[1]]  # (61)
-        r_yaw = ca.vertcat(*r_yaw)
-        if self.foot_twist:   # (67): the twist controls, as the points' planar ones, and the points' rise
-            r_up = ca.vertcat(*[np.sqrt(len(idx)) * U.get(u, "u_foot")[:, j]
-                                for j, idx in enumerate(self.feet_index.values())], p_dot[2, :].T)
-        else:
-            r_up = ca.vec(p_dot if self.kinematic_points else u_p)                         # (67), u_p* = 0
-        r_uf = ca.vec(u_f)                                                                  # (68), u_f* = 0
-        r_capture = self.capture_point(fn)
-        # near the goal (settle > 0) the CoM over the mean contact point: the walk ends standing on
-        # both feet (an addition to the report; measured, TALOS ended on one foot, the other down unloaded)
-        settle = ref[REF_SETTLE]
-        r_support = ca.sqrt(settle) * (X.get(fn, "com")[0:2] - centroid[0:2])
-        residuals = [(wts.contact_centroid, r_p), (wts.com_velocity, r_hp), (w_frame, r_frame),
-                     (wts.base_quaternion_rate, r_rho), (wts.force_distribution, r_f),
-                     (wts.joint_regularization, r_s), (wts.swing, r_swing), (wts.foot_yaw, r_yaw),
-                     (wts.point_velocity, r_up), (wts.force_rate, r_uf), (w_terminal, r_capture),
-                     (wts.support_centre, r_support)]
-        self.cost_names = ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
-                           "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture", "support"]
+            r_swing = costs.swing_residual(p[2, :].T, planar_rate, tgt.swing_height)
+            r_up = ca.vec(planar_rate)                                                      # (67), u_p* = 0
+        named = {   # name: (weight, residual)
+            "centroid": (wts.contact_centroid, costs.centroid_residual(p1, R.get(ref, "centroid_target"))),  # (57)
+            "com_velocity": (wts.com_velocity, costs.com_velocity_residual(
+                X.get(fn, "h"), m, R.get(ref, "com_velocity"), R.get(ref, "travel_yaw"), wts.com_velocity_axes)),
+            "frame": (w_frame, costs.frame_residual(R.get(ref, "frame_rotation"),
+                                                    sym.frame_rotation(p_B1, rho1, s1))),           # (62)
+            "quaternion_rate": (wts.base_quaternion_rate, u_rho),                          # (63), u_rho* = 0
+            "force_distribution": (wts.force_distribution, costs.force_distribution_residual(f, self.feet_index)),
+            "joints": (wts.joint_regularization, costs.joint_residual(u_s, s1, robot.settings.posture,
+                                                                       wts.joint_posture_gain)),   # (65)
+            "swing": (wts.swing, r_swing),                                                 # (66)
+            "foot_yaw": (wts.foot_yaw, costs.foot_yaw_residual(feet1[1], feet1[3], R.get(ref, "foot_yaw"))),
+            "point_velocity": (wts.point_velocity, r_up),                                  # (67)
+            "force_rate": (wts.force_rate, ca.vec(u_f)),                                   # (68), u_f* = 0
+            "capture": (w_terminal, self.capture_point(fn)),
+            "support": (wts.support_centre, costs.support_residual(R.get(ref, "settle"), X.get(fn, "com"),
+                                                                   centroid)),
+        }
+        residuals = list(named.values())
+        self.cost_names = list(named) + ["ground"]
         terms = [0.5 * wt * ca.sumsqr(r) for wt, r in residuals]
-        # the contact points' heights, linear (heights are >= 0, (48)): a quadratic's gradient vanishes
-        # near the ground, and measured, a TALOS foot then sank from 2.7 cm to 0.3 cm in 4 s unloaded
-        # (an addition to the report, faded in near the goal by settle)
-        terms.append(wts.ground_contact * settle * ca.sum2(p1[2, :]))
-        self.cost_names.append("ground")
+        terms.append(wts.ground_contact * R.get(ref, "settle") * costs.ground_heights(p1))   # (48), linear
         r_all = ca.vertcat(*[ca.sqrt(wt) * r for wt, r in residuals])
 
         # ---- one interval: dynamics residual (Euler), constraints, cost
@@ -458,6 +437,10 @@ class DCCProblem:
         self.interval = ca.Function("interval", [x, u, x_next, ref, knot_w], [g, sum(terms)],
                                     ["chi", "U", "chi_next", "ref", "knot_weights"], ["g", "cost"])
         self.cost_terms = ca.Function("cost_terms", [x, u, x_next, ref, knot_w], [ca.vertcat(*terms)])
+        # each cost (costs.py) as its own function of the interval, by name
+        self.costs = {name: ca.Function(name, [x, u, x_next, ref, knot_w], [term],
+                                        ["chi", "U", "chi_next", "ref", "knot_weights"], ["cost"])
+                      for name, term in zip(self.cost_names, terms)}
         n_eq = self.nx + eq_knot.numel() + eq_interval.numel()
         lb = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[0], self._comp_bounds[0]])
         ub = np.concatenate([np.zeros(n_eq), self._ineq_knot_bounds[1], self._comp_bounds[1]])
@@ -468,6 +451,12 @@ class DCCProblem:
                          "momentum": slice(self.nx + eq_knot.numel(), n_eq),
                          "ineq": slice(n_eq, n_eq + ineq_knot.numel()),
                          "complementarity": slice(n_eq + ineq_knot.numel(), g.numel())}
+        # each row group of the interval as its own function, by name (g_slices): the dynamics (37)-(43),
+        # the knot's equalities (44)-(47), the momentum and planar rows (46), (29)-(31), the knot's
+        # inequalities (49), (52)-(56), the complementarity (9), (14), (21), (102)
+        self.constraints = {name: ca.Function(name, [x, u, x_next, ref, knot_w], [g[rows]],
+                                              ["chi", "U", "chi_next", "ref", "knot_weights"], ["g"])
+                            for name, rows in self.g_slices.items()}
         # the pieces the structured NLP differentiates (structured_nlp.py)
         self.residual = ca.Function("residual", [x, u, x_next, ref, knot_w], [r_all])
         cheap = ca.vertcat(defect, ca.sumsqr(X.get(x_next, "rho")) - 1, ineq_next[0:self.nc], comp)

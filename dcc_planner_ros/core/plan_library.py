@@ -29,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .ocp import GRAVITY, REF_RELAXATION, DCCProblem, References, Solution
+from .ocp import REF_RELAXATION, DCCProblem, References, Solution
 from .planner_state import standing_state
+from .robot_model import GRAVITY
 from .settings import CONFIG_DIR
 
 PLANS_DIR = CONFIG_DIR / "plans"

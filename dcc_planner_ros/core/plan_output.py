@@ -10,56 +10,20 @@ repeated failures. ROS-free: msg_conversion turns a PlanData into messages.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from .contact_state import GROUND_HEIGHT, load_threshold, touchdowns
 from .ocp import DCCProblem
 from .plan_data import PlanData
 from .robot_model import quat_rate_map
 
 
-GROUND_HEIGHT = 5e-3     # a contact point lower than this is on the ground [m]
-LOAD_FRACTION = 0.05     # a foot carrying more than this share of the weight m |g| is loaded
-
-
-def load_threshold(mass: float) -> float:
-    """The normal force [N] above which a foot of a robot of `mass` [kg] counts as loaded."""
-    return LOAD_FRACTION * mass * 9.81
-
-
-def foot_down(P: np.ndarray, F: np.ndarray, idx: list, threshold: float) -> np.ndarray:
-    """Whether a foot (its points `idx`) carries more than `threshold` [N] with all its points on the
-    ground; P, F are the points and forces, (..., 3, nc), at one knot or many."""
-    return (F[..., 2, idx].sum(axis=-1) > threshold) & (P[..., 2, idx].max(axis=-1) < GROUND_HEIGHT)
-
-
-def contact_mask(problem: DCCProblem, X: np.ndarray, foot: str, threshold: float) -> np.ndarray:
-    """(K,) whether a foot carries more than `threshold` [N] with all its points on the ground."""
-    return foot_down(problem.points(X), problem.X.get_np(X, "f"), problem.feet_index[foot], threshold)
-
-
-def foot_yaw_from_points(points: np.ndarray) -> float:
-    """Heading of a foot from its four corner points (3, 4), ordered front-left, front-right, back-left, back-right."""
-    front, back = points[:2, :2].mean(axis=1), points[:2, 2:].mean(axis=1)
-    d = front - back
-    return math.atan2(d[1], d[0])
-
-
 def planned_footsteps(problem: DCCProblem, X: np.ndarray) -> list[tuple[str, float, float, float, float]]:
-    """(foot, x, y, yaw, t) of each touchdown in a plan: a foot that was off becomes loaded and down."""
-    threshold = load_threshold(problem.robot.mass)
-    out = []
-    P = problem.points(X)
-    for foot in ("left", "right"):
-        on = contact_mask(problem, X, foot, threshold)
-        idx = problem.feet_index[foot]
-        for k in range(1, len(on)):
-            if on[k] and not on[k - 1]:
-                pts = P[k][:, idx]
-                out.append((foot, float(pts[0].mean()), float(pts[1].mean()), foot_yaw_from_points(pts),
-                            k * problem.dt))
-    return sorted(out, key=lambda s: s[4])
+    """(foot, x, y, yaw, t) of each touchdown in a plan (contact_state.touchdowns at its knots)."""
+    F = problem.X.get_np(np.asarray(X), "f")
+    steps = touchdowns(problem.dt * np.arange(len(X)), problem.points(X), F, problem.feet_index,
+                       load_threshold(problem.robot.mass))
+    return [(s["foot"], s["x"], s["y"], s["yaw"], s["t"]) for s in steps]
 
 
 def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, frame_id: str) -> PlanData:
@@ -84,9 +48,10 @@ def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, 
         base_linear_velocities=Lu.get_np(U_knots, "v_B"), base_angular_velocities=omega)
 
 
-def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id: str) -> PlanData:
-    """The safe reference: hold the current posture (zero velocities) over the horizon, forces at the
-    standing distribution of the points on the ground (planner_state.standing_forces)."""
+def standing_states(problem: DCCProblem, chi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The safe reference's states (N+1, nx) and controls (N, nu): the current posture held (zero
+    velocities) over the horizon, forces at the standing distribution of the points on the ground
+    (planner_state.standing_forces)."""
     from .planner_state import standing_forces
     L = problem.X
     x = chi.copy()
@@ -97,6 +62,9 @@ def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id:
         f[:, down] = standing_forces(problem, p[:, down], com)
     L.set_np(x, "f", f)
     L.set_np(x, "h", np.zeros(6))
-    X = np.repeat(x[None, :], problem.N + 1, axis=0)
-    U = np.zeros((problem.N, problem.nu))
-    return plan_data(problem, X, U, stamp_ns, frame_id)
+    return np.repeat(x[None, :], problem.N + 1, axis=0), np.zeros((problem.N, problem.nu))
+
+
+def standing_plan(problem: DCCProblem, chi: np.ndarray, stamp_ns: int, frame_id: str) -> PlanData:
+    """The safe reference (standing_states) as the references to publish."""
+    return plan_data(problem, *standing_states(problem, chi), stamp_ns, frame_id)

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ocp import GRAVITY, DCCProblem
+from .ocp import DCCProblem
+from .robot_model import GRAVITY, STANDARD_GRAVITY
 
 
-# a loaded point this close to the ground is on it: the plans' constraints hold to 1e-4 [m]
+# a point carrying force this close to the ground is on it: the plans' constraints hold to 1e-4 [m]
 ON_GROUND = 1e-4
 
 
@@ -30,7 +31,7 @@ def standing_forces(problem: DCCProblem, points: np.ndarray, com: np.ndarray) ->
         r = points[:, i] - com
         A[3:6, 3 * i:3 * i + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
     b = np.concatenate([-m * GRAVITY, np.zeros(3)])
-    f_bar = np.tile([0.0, 0.0, m * 9.81 / nc], nc)
+    f_bar = np.tile([0.0, 0.0, m * STANDARD_GRAVITY / nc], nc)
     f = f_bar + A.T @ np.linalg.solve(A @ A.T, b - A @ f_bar)
     return f.reshape(nc, 3).T
 
@@ -72,19 +73,19 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     h = CMM nu). The forces, which no estimator gives, are the previous plan's at this
     time (`forces`), or the standing distribution. A contact point within `contact_height`
     of the ground that carries force is put on it: an estimate's millimetre of error would
-    otherwise leave the loaded point in the air, where the DCC of the first interval
+    otherwise leave the point carrying force in the air, where the DCC of the first interval
     (eq. 14) allows no force; a point higher up carries none. Contact points that are states
     are moved down; contact points of the joints (settings.contact.points: kinematic) come
-    down with the base, by the loaded points' mean height, where it is above ON_GROUND.
+    down with the base, by the mean height of the points put down, where it is above ON_GROUND.
     """
     nu = np.concatenate([v_B, omega_B, s_dot])
     p_B, rho_B, s = (np.asarray(v, float) for v in (p_B, rho_B, s))
     chi = state_from_configuration(problem, p_B, rho_B, s, nu, forces)
     X = problem.X
     p, f = problem.points(chi).copy(), X.get_np(chi, "f").copy()
-    loaded = f[2] > 1e-6
-    down = loaded & (p[2] <= contact_height)
-    f[:, loaded & ~down] = 0.0
+    carrying = f[2] > 0.0
+    down = carrying & (p[2] <= contact_height)
+    f[:, carrying & ~down] = 0.0
     if problem.kinematic_points and down.any() and p[2, down].mean() > ON_GROUND:
         p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
         return state_from_configuration(problem, p_B, rho_B, s, nu, f)

@@ -1,17 +1,21 @@
-"""One planning cycle from an estimated state, with what to publish when a solve fails (ROS-free).
+"""The receding-horizon loop: one planning cycle from a state, with what to publish when a solve
+fails (ROS-free). The node, ``replay``, ``walk``, the demo's node and the planner bench all run it.
 
 The node and ``dcc-planner replay`` call :meth:`PlanningCore.cycle` with the
-newest joint and base samples (msg_conversion.state) and the goal; it returns
-the references to publish (a PlanData) and what happened. The data flow:
+newest joint and base samples (msg_conversion.state) and the goal; ``walk``
+calls :meth:`PlanningCore.advance` with its kinematic robot's planner state.
+Either returns the references to publish (a PlanData), the plan they come from,
+and what happened. The data flow:
 
     samples -> chi (planner_state.state_from_estimate, forces carried over from
     the last plan) -> RecedingHorizonPlanner.plan (warm-started, shifted by the
-    knots elapsed since the last plan) -> plan_output.plan_data
+    knots elapsed since the previous cycle) -> plan_output.plan_data
 
-A failed solve publishes the last converged plan shifted by the time elapsed
-(flagged ``previous-plan``); after ``node.max_consecutive_failures`` failures in a
-row, or with no plan left, the safe standing reference (``standing``), and the
-warm start is reset. Nothing non-finite is ever returned.
+The failure policy, one for every entry point: a failed solve publishes the last
+converged plan shifted by the time elapsed (``previous-plan``) while it lasts;
+after ``node.max_consecutive_failures`` failures in a row, or with no plan left,
+the safe standing reference (``standing``), and the warm start is reset. Nothing
+non-finite is ever returned.
 """
 
 from __future__ import annotations
@@ -21,23 +25,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ocp import DCCProblem, shifted_plan
+from .ocp import DCCProblem, Solution, shifted_plan
 from .plan_data import BaseSample, JointSample, PlanData
-from .plan_output import plan_data, standing_plan
+from .plan_output import plan_data, standing_states
 from .planner_state import forces_at, state_from_estimate
-from .receding_horizon import Goal, RecedingHorizonPlanner
+from .receding_horizon import Goal, PlanCheck, RecedingHorizonPlanner
 from .robot_model import RobotModel
 from .settings import Settings
 
 
 @dataclass
 class CycleResult:
-    plan: PlanData
-    info: dict
+    plan: PlanData            # the references to publish
+    info: dict                # what happened: mode, status, times, distances, the plan's checks
+    X: np.ndarray             # the states and controls the references come from (standing: chi, at rest)
+    U: np.ndarray
+    solution: Solution        # this cycle's solve, converged or not
+    check: PlanCheck          # its checks at every knot (receding_horizon.RecedingHorizonPlanner.check)
+
+
+def check_values(check: PlanCheck) -> dict:
+    """A plan's checks as the status and summaries report them."""
+    return {"max_complementarity_residual": check.max_complementarity_residual,
+            "max_com_consistency_error": check.max_com_consistency_error,
+            "max_contact_point_error": check.max_contact_point_error,
+            "max_friction_violation": check.max_friction_violation,
+            "max_loaded_slip_speed_m_s": check.max_loaded_slip_speed,
+            "max_contact_product_N_m": check.max_contact_product}
 
 
 class PlanningCore:
-    """The receding-horizon planner fed with estimates; keeps the last plan for forces and failures."""
+    """The receding-horizon planner fed with states; keeps the last plan for forces and failures."""
 
     def __init__(self, settings: Settings, problem: DCCProblem | None = None, abort: threading.Event | None = None):
         self.settings = settings
@@ -51,6 +69,7 @@ class PlanningCore:
         if settings.solver.shift == "feasible":
             self.problem.tail_problem()
         self.last_plan = None           # (X, U, stamp_ns) of the last converged solve
+        self.last_cycle_ns = None       # the stamp of the previous cycle's state
         self.failures = 0
         self.frame = settings.node.world_frame
 
@@ -67,41 +86,51 @@ class PlanningCore:
                                    base.linear_velocity, base.angular_velocity, joints.velocities, forces,
                                    self.settings.node.contact_height)
 
-    def _knots_since_last(self, stamp_ns: int) -> int:
-        if self.last_plan is None:
+    def _knots_since(self, stamp_ns: int | None, now_ns: int) -> int:
+        if stamp_ns is None:
             return 0
-        return max(0, int(round((stamp_ns - self.last_plan[2]) * 1e-9 / self.problem.dt)))
+        return max(0, int(round((now_ns - stamp_ns) * 1e-9 / self.problem.dt)))
 
     # ------------------------------------------------------------------ one cycle
     def cycle(self, joints: JointSample, base: BaseSample, goal: Goal, stamp_ns: int) -> CycleResult:
-        chi = self.state(joints, base, stamp_ns)
+        """One cycle from estimated joint and base samples (the node, replay)."""
+        return self.advance(self.state(joints, base, stamp_ns), goal, stamp_ns)
+
+    def advance(self, chi: np.ndarray, goal: Goal, stamp_ns: int) -> CycleResult:
+        """One cycle from the planner state chi at stamp_ns (walk; cycle after estimating chi)."""
         P = self.problem
-        shift = self._knots_since_last(stamp_ns)
+        # the warm start shifts by the knots since the previous cycle (the planner counts them up
+        # over failed cycles, to the last converged plan)
+        shift = self._knots_since(self.last_cycle_ns, stamp_ns)
+        self.last_cycle_ns = stamp_ns
         sol = self.planner.plan(chi, goal, shift_knots=shift)
+        check = self.planner.check(sol)
         dist, yaw_err = self.planner.goal_errors(chi, goal)
         info = {"success": sol.success, "status": sol.status, "solve_time_s": round(sol.solve_time_s, 4),
                 "iterations": sol.iterations, "distance_to_goal_m": round(dist, 4),
-                "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.extra.get("attempts", []))}
+                "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.extra.get("attempts", [])),
+                **check_values(check)}
         if sol.success and np.all(np.isfinite(sol.w)):
             self.failures = 0
             self.last_plan = (sol.X, sol.U, stamp_ns)
             info["mode"] = "planning"
-            return CycleResult(plan_data(P, sol.X, sol.U, stamp_ns, self.frame), info)
+            return CycleResult(plan_data(P, sol.X, sol.U, stamp_ns, self.frame), info, sol.X, sol.U, sol, check)
         self.failures += 1
         info["success"] = False
         info["consecutive_failures"] = self.failures
-        knots = self._knots_since_last(stamp_ns)
+        knots = self._knots_since(self.last_plan[2] if self.last_plan else None, stamp_ns)
         info["knots_since_last_plan"] = knots if self.last_plan is not None else None
         if self.last_plan is not None and self.failures < self.settings.node.max_consecutive_failures \
                 and knots < P.N:
             X, U, _ = self.last_plan
             Xs, Us = shifted_plan(X, U, knots)
             info["mode"] = "previous-plan"
-            return CycleResult(plan_data(P, Xs, Us, stamp_ns, self.frame), info)
+            return CycleResult(plan_data(P, Xs, Us, stamp_ns, self.frame), info, Xs, Us, sol, check)
         self.planner.reset()
         self.last_plan = None
         info["mode"] = "standing"
-        return CycleResult(standing_plan(P, chi, stamp_ns, self.frame), info)
+        X, U = standing_states(P, chi)
+        return CycleResult(plan_data(P, X, U, stamp_ns, self.frame), info, X, U, sol, check)
 
 
 def sole_placements(problem: DCCProblem, plan: PlanData) -> dict:

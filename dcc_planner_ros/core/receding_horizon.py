@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .complementarity import ComplementarityParameters, interval_normal_residual
+from .contact_state import point_load_threshold
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
-from .robot_model import rotation_from_quat
+from .robot_model import quat_from_yaw, rotation_from_quat
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,7 @@ class PlanCheck:
     max_com_consistency_error: float
     max_contact_point_error: float
     max_friction_violation: float
-    max_loaded_slip_speed: float     # planar speed of a contact point carrying more than 10 N [m/s]
+    max_loaded_slip_speed: float     # planar speed of a loaded contact point (contact_state) [m/s]
     max_contact_product: float       # h n^T f (eq. 8) at the knots after the first (the measured one) [N m]
 
 
@@ -116,7 +117,7 @@ class RecedingHorizonPlanner:
         now = self.feet_yaw(chi)
         turn = wrap_angle(goal.yaw - now)
         yaw = now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
-        Rz = rotation_from_quat(np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]))
+        Rz = rotation_from_quat(quat_from_yaw(yaw))
         # near the goal the feet are asked to land and share the load (the settle costs fade in): a foot hovering
         # over the goal costs (57) no more than one standing there (measured: TALOS 2 cm from its goal
         # held a foot up; the side walk hovered its right foot for 6 s)
@@ -248,6 +249,11 @@ class RecedingHorizonPlanner:
         sol.extra["library_entry"] = entry.name
         return sol
 
+    @property
+    def knots_since_plan(self) -> int:
+        """The knots from the last converged plan to the last cycle's state (its warm start's shift)."""
+        return self._since
+
     def reset(self) -> None:
         """Forget the warm start: the next plan is a cold start."""
         self.previous = None
@@ -273,7 +279,7 @@ class RecedingHorizonPlanner:
             # the first plan keeps the current heading; the turn starts with the warm cycles
             # (measured: a cold start asked to turn 0.2 rad failed in every attempt of the ladder)
             now = self.feet_yaw(chi)
-            Rz = rotation_from_quat(np.array([math.cos(now / 2), 0, 0, math.sin(now / 2)]))
+            Rz = rotation_from_quat(quat_from_yaw(now))
             refs.foot_yaw, refs.frame_rotation = now, Rz @ self._frame_standing
             sol = self._from_library(chi, refs, attempts)
             if sol is None or (not sol.success and sol.status not in STOPPED):
@@ -336,12 +342,13 @@ class RecedingHorizonPlanner:
         velocities = P.point_velocities(sol.X, sol.U)
         product = max(float(np.max(points[k][2] * X.get_np(chi, "f")[2])) for k, chi in enumerate(sol.X) if k)
         contact = self.settings.contact
+        loaded_force = point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
         for k in range(P.N):
             chi, u = sol.X[k], sol.U[k]
             p, f = points[k], X.get_np(chi, "f")
             p1, f1 = points[k + 1], X.get_np(sol.X[k + 1], "f")
             p_dot = velocities[k]
-            loaded = f[2] > 10.0
+            loaded = f[2] > loaded_force
             if loaded.any():
                 slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
             r = interval_normal_residual(contact.normal, contact.dcc_discretization, self.prm, P.dt, p[2], f[2],

@@ -24,6 +24,9 @@ import pinocchio as pin
 
 from .settings import RobotSettings, SettingsError
 
+STANDARD_GRAVITY = 9.81                               # |g| [m/s^2]
+GRAVITY = np.array([0.0, 0.0, -STANDARD_GRAVITY])   # g_vec [m/s^2], world frame
+
 
 def robots_folder() -> Path:
     """example-robot-data's ``robots/`` folder, found from the installed distribution."""
@@ -105,7 +108,7 @@ class RobotModel:
         self.model_joint_names = [reduced.names[i] for i in range(2, reduced.njoints)]
         self.joint_names = list(settings.joints)
         # index of each config joint in the model's s (q[7:], v[6:])
-        self._to_model = np.array([self.model_joint_names.index(j) for j in self.joint_names])
+        self.joint_index = np.array([self.model_joint_names.index(j) for j in self.joint_names])
         for frame in (settings.left_foot_frame, settings.right_foot_frame, settings.orientation_frame):
             if not reduced.existFrame(frame):
                 raise SettingsError(f"frame '{frame}' of the config is not in {settings.urdf}")
@@ -131,17 +134,17 @@ class RobotModel:
     @property
     def joint_lower(self) -> np.ndarray:
         """Lower joint limits, config order [rad]."""
-        return self.model.lowerPositionLimit[7:][self._to_model]
+        return self.model.lowerPositionLimit[7:][self.joint_index]
 
     @property
     def joint_upper(self) -> np.ndarray:
         """Upper joint limits, config order [rad]."""
-        return self.model.upperPositionLimit[7:][self._to_model]
+        return self.model.upperPositionLimit[7:][self.joint_index]
 
     @property
     def joint_velocity_limit(self) -> np.ndarray:
         """Joint velocity limits of the URDF, config order [rad/s]."""
-        return self.model.velocityLimit[6:][self._to_model]
+        return self.model.velocityLimit[6:][self.joint_index]
 
     # ------------------------------------------------------------------ conversions
     def pin_configuration(self, p_B, rho_B, s) -> np.ndarray:
@@ -149,12 +152,12 @@ class RobotModel:
         q = np.empty(self.model.nq)
         q[0:3] = p_B
         q[3:7] = quat_wxyz_to_xyzw(rho_B)
-        q[7:][self._to_model] = s
+        q[7:][self.joint_index] = s
         return q
 
     def planner_state(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p_B, rho_B (w, x, y, z), s in config order) from Pinocchio's q."""
-        return q[0:3].copy(), quat_xyzw_to_wxyz(q[3:7]), q[7:][self._to_model].copy()
+        return q[0:3].copy(), quat_xyzw_to_wxyz(q[3:7]), q[7:][self.joint_index].copy()
 
     # ------------------------------------------------------------------ numeric kinematics
     def com(self, q: np.ndarray) -> np.ndarray:

@@ -28,7 +28,11 @@ from typing import Any, Iterator, Mapping, get_args, get_origin, get_type_hints
 
 import yaml
 
+from .complementarity import NORMAL_KINDS, PLANAR_KINDS
+
 NODE_NAME = "dcc_planner"
+# the groups the node reads; walk.* and toy.* are the command line's (walk, demo, toy)
+NODE_GROUPS = ("robot", "horizon", "contact", "limits", "weights", "targets", "solver", "node")
 """The node name under which parameters live in a params file."""
 
 
@@ -127,8 +131,8 @@ class ContactSettings:
     """Contact model: the complementarity variants and their parameters (eqs. 9, 14, 20-22, 29-31, 102)."""
 
     normal: str = param("dcc", "normal complementarity variant",
-                        choices=("dcc", "hyperbolic", "classical"))
-    planar: str = param("tanh", "planar complementarity variant", choices=("tanh", "relaxed"))
+                        choices=NORMAL_KINDS)
+    planar: str = param("tanh", "planar complementarity variant", choices=PLANAR_KINDS)
     points: str = param("kinematic", "what a contact point is in the problem: 'kinematic', p_i the forward "
                         "kinematics of the joints (44) and p_i' its displacement between knots over dt, the "
                         "tanh planar condition once per foot (complementarity.foot_planar_dcc): a smaller, "
@@ -298,7 +302,7 @@ class SolverSettings:
                                    "start of another configured variant (its continuation runs from that "
                                    "plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: "
                                    "from the unloaded-foot guess the classical variant stood for 5 s, from "
-                                   "the DCC plan it reached the goal", choices=("dcc", "hyperbolic", "classical"))
+                                   "the DCC plan it reached the goal", choices=NORMAL_KINDS)
     mode: str = param("converged", "how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a "
                       "bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result "
                       "outside solver.constraint_tolerance is solved again by Ipopt)", choices=("converged", "rti"))
@@ -322,7 +326,6 @@ class WalkSettings:
     yaw_tolerance: float = param(0.1, "feet yaw within this of the goal yaw", unit="rad", lo=0.0, hi=3.2)
     max_cycles: int = param(200, "cycles before giving up", lo=1, hi=100000)
     settle_cycles: int = param(3, "cycles within tolerance, at rest, that count as reached", lo=1, hi=100)
-    max_failed_cycles: int = param(10, "failed cycles in a row after which the walk gives up", lo=1, hi=100000)
 
 
 @dataclass(frozen=True)
@@ -336,7 +339,8 @@ class NodeSettings:
     contact_height: float = param(0.002, "an estimated contact point this close to the ground, carrying "
                                   "force in the previous plan, is put on the ground", unit="m", lo=0.0, hi=0.05)
     max_consecutive_failures: int = param(3, "failed solves in a row after which the node publishes the "
-                                          "safe standing reference", lo=1, hi=1000)
+                                          "safe standing reference and walk gives up (planning_core)",
+                                          lo=1, hi=1000)
     log: str = param("auto", "MCAP log of every input and output: a path, 'auto' (a new file under "
                      "$ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none")
     status_period: float = param(1.0, "period of dcc_planner/status while waiting", unit="s",
@@ -511,6 +515,9 @@ def _check_consistency(s: Settings, source: str) -> None:
     if len(set(s.robot.joints)) != len(s.robot.joints):
         dup = sorted({j for j in s.robot.joints if s.robot.joints.count(j) > 1})
         raise SettingsError(f"{source}: parameter 'robot.joints' repeats {', '.join(dup)}")
+    if s.solver.rti_qp == "hpipm" and s.horizon.interval_end != "prediction":
+        raise SettingsError(f"{source}: parameter 'solver.rti_qp' hpipm takes the stage form: set "
+                            "'horizon.interval_end' to prediction")
 
 
 def settings_from_flat(flat: Mapping[str, Any], source: str = "<parameters>") -> Settings:

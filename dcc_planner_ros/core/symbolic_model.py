@@ -76,7 +76,7 @@ class SymbolicModel:
         # s and s' in the model's joint order
         s_model = [None] * n
         sd_model = [None] * n
-        for j, k in enumerate(robot._to_model):
+        for j, k in enumerate(robot.joint_index):
             s_model[k] = self.s[j]
             sd_model[k] = self.nu[6 + j]
         self._kin = self._forward(s_model, sd_model)

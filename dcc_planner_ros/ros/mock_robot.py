@@ -3,8 +3,8 @@
 It starts standing (the same computed standing configuration as the planner),
 integrates the joint velocities of ``dcc_planner/joint_trajectory`` and the base
 twist of ``dcc_planner/base_trajectory`` (piecewise constant over each plan
-interval, as the plan's forward Euler, eqs. 41-43), and publishes JointState and
-Odometry at ``rate`` Hz.
+interval) with walk's kinematic robot (core.kinematic_robot, the plan's forward
+Euler, eqs. 41-43), and publishes JointState and Odometry at ``rate`` Hz.
 
 With ``lockstep`` > 0 it is its own clock (``/clock``; run the planner with
 ``use_sim_time``): it advances simulated time by ``lockstep`` seconds each time a
@@ -32,38 +32,23 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays
 from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
 
-from ..core.robot_model import RobotModel, rotation_from_quat
+from ..core.kinematic_robot import KinematicRobot
+from ..core.robot_model import RobotModel
 from ..core.settings import Settings
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-class KinematicState:
-    """Base pose, joints and the velocities being applied; integrates a plan's interval velocities."""
+class KinematicState(KinematicRobot):
+    """The kinematic robot (core.kinematic_robot, as walk's) standing, and the velocities applied."""
 
     def __init__(self, robot: RobotModel):
-        q = robot.standing_configuration()
-        self.p_B, self.rho, self.s = (np.array(v, dtype=float) for v in robot.planner_state(q))
+        super().__init__(*robot.planner_state(robot.standing_configuration()))
         self.v_B, self.omega, self.s_dot = np.zeros(3), np.zeros(3), np.zeros(robot.n_joints)
 
-    def step(self, h: float) -> None:
-        """Advance h seconds with the current velocities (base twist in the base frame)."""
-        self.p_B = self.p_B + h * rotation_from_quat(self.rho) @ self.v_B                # (41)
-        angle = np.linalg.norm(self.omega) * h
-        if angle > 0:
-            axis = self.omega / np.linalg.norm(self.omega)
-            dq = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
-            self.rho = quat_multiply(self.rho, dq)
-            self.rho /= np.linalg.norm(self.rho)
-        self.s = self.s + h * self.s_dot                                                # (43)
+    def advance(self, h: float) -> None:
+        """h seconds under the velocities applied (the base twist in the base frame)."""
+        self.step_twist(h, self.v_B, self.omega, self.s_dot)
 
 
 class Plan:
@@ -152,7 +137,7 @@ class MockRobot(Node):
             end = self.t_ns + int(round(self.lockstep * 1e9))
             while self.t_ns < end:
                 self._apply(self.t_ns)
-                self.state.step(h_ns * 1e-9)
+                self.state.advance(h_ns * 1e-9)
                 self.t_ns += h_ns
             self._apply(self.t_ns)
         self._publish()
@@ -163,7 +148,7 @@ class MockRobot(Node):
             h = (now - self.t_ns) * 1e-9
             self._apply(self.t_ns)
             if 0 < h < 1.0:
-                self.state.step(h)
+                self.state.advance(h)
             self.t_ns = now
         self._publish()
 

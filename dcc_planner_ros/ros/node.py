@@ -36,7 +36,7 @@ from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from
 
 from ..core.planning_core import PlanningCore, sole_placements
 from ..core.receding_horizon import Goal
-from ..core.settings import NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
+from ..core.settings import NODE_GROUPS, NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
 from .mcap_log import McapLog
 from .node_topics import OUTPUT_TOPICS, declare_topics
 
@@ -69,16 +69,18 @@ class PlannerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        for spec in PARAMETERS.values():
+        # the node declares what it reads; the rest of a params file (walk.*, toy.*) is the command line's
+        node_parameters = [spec for spec in PARAMETERS.values() if spec.name.split(".")[0] in NODE_GROUPS]
+        for spec in node_parameters:
             try:
                 self.declare_parameter(spec.name, spec.default, _descriptor(spec))
             except (InvalidParameterValueException, InvalidParameterTypeException) as e:
                 raise SettingsError(f"{_params_files()}: parameter '{spec.name}': {e}") from None
-        declared = set(PARAMETERS) | {"use_sim_time"}
-        unknown = sorted(k for k in self._parameter_overrides if k not in declared)
+        known = set(PARAMETERS) | {"use_sim_time"}       # a name of the schema, read here or by the CLI
+        unknown = sorted(k for k in self._parameter_overrides if k not in known)
         if unknown:
             raise SettingsError(f"{_params_files()}: unknown parameter '{unknown[0]}'")
-        flat = {name: self.get_parameter(name).value for name in PARAMETERS}
+        flat = {spec.name: self.get_parameter(spec.name).value for spec in node_parameters}
         self.settings = settings_from_flat(flat, source=_params_files())
         ns = self.settings.node
         self.log_path = _log_path(ns.log)

@@ -1,0 +1,127 @@
+"""The OCP's named parts at a numeric point away from any minimum, as crocoddyl tests each of its
+cost models: each cost (costs.py, eqs. (57)-(68)) against the report's formula evaluated here with
+numpy and Pinocchio, and each cost's gradient and each constraint group's Jacobian in
+(chi_k, U_k, chi_k+1) against central finite differences."""
+
+import numpy as np
+import pytest
+
+from dcc_planner_ros.core.ocp import DCCProblem, References
+from dcc_planner_ros.core.planner_state import standing_state
+
+STEP = 1e-6
+
+
+@pytest.fixture(scope="module")
+def problem(icub, icub_settings, icub_symbolic):
+    """Two intervals, CasADi's own derivatives (nothing to compile), the settle costs half on."""
+    settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi"})
+    return DCCProblem(icub, settings, icub_symbolic)
+
+
+@pytest.fixture(scope="module")
+def point(problem, icub):
+    """(chi_k, U_k, chi_k+1, references, knot weights): joints moved from standing, every control
+    non-zero, references towards a goal ahead and turned, the last interval (the terminal cost on)."""
+    P = problem
+    rng = np.random.default_rng(7)
+    chi = standing_state(P)
+    chi[P.X.slices["s"]] += 0.05 * rng.normal(size=P.n)
+    u = 0.3 * rng.normal(size=P.nu)
+    P.U.set_np(u, "u_f", 30.0 * rng.normal(size=(3, P.nc)))
+    chi1 = chi + P.dt * np.asarray(P.dynamics(chi, u)).ravel()
+    chi1[P.X.slices["rho"]] /= np.linalg.norm(P.X.get_np(chi1, "rho"))
+    R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
+    refs = References(centroid_target=np.array([0.4, -0.1]), foot_yaw=0.3, com_velocity=np.array([0.2, 0.05, 0.0]),
+                      travel_yaw=0.2, frame_rotation=R, settle=0.5)
+    return chi, u, chi1, refs.vector(), P.frame_weights[-1]
+
+
+def value(problem, name, chi, u, chi1, ref, kw):
+    return float(problem.costs[name](chi, u, chi1, ref, kw))
+
+
+def test_every_cost_is_named_and_they_add_up_to_the_interval_cost(problem, point):
+    P = problem
+    assert set(P.costs) == {"centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution", "joints",
+                            "swing", "foot_yaw", "point_velocity", "force_rate", "capture", "support", "ground"}
+    total = float(P.interval(*point)[1])
+    parts = {name: value(P, name, *point) for name in P.costs}
+    assert sum(parts.values()) == pytest.approx(total, rel=1e-12)
+    assert all(v > 1e-6 for v in parts.values()), parts     # each away from its minimum here
+
+
+def test_costs_are_the_reports_formulas(problem, point, icub):
+    P = problem
+    chi, u, chi1, ref, kw = point
+    X, U, w = P.X, P.U, P.settings.weights
+    m = P.robot.mass
+    points1 = icub.contact_positions(icub.pin_configuration(X.get_np(chi1, "p_B"), X.get_np(chi1, "rho"),
+                                                            X.get_np(chi1, "s"))).T          # (3, n_c)
+    centroid = points1.mean(axis=1)
+    expected = {
+        "centroid": 0.5 * w.contact_centroid * np.sum((centroid[:2] - [0.4, -0.1]) ** 2),                # (57)
+        "quaternion_rate": 0.5 * w.base_quaternion_rate * np.sum(U.get_np(u, "u_rho") ** 2),             # (63)
+        "force_rate": 0.5 * w.force_rate * np.sum(U.get_np(u, "u_f") ** 2),                              # (68)
+        "joints": 0.5 * w.joint_regularization * np.sum(
+            (U.get_np(u, "u_s") + w.joint_posture_gain * (X.get_np(chi1, "s") - P.robot.settings.posture)) ** 2),
+        "support": 0.5 * w.support_centre * 0.5 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
+        "ground": w.ground_contact * 0.5 * points1[2].sum(),
+    }
+    # (58): the CoM velocity error in the travel axes (along, across, vertical), weighted per axis
+    c, s = np.cos(0.2), np.sin(0.2)
+    err = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ (X.get_np(chi1, "h")[:3] - m * np.array([0.2, 0.05, 0.0]))
+    expected["com_velocity"] = 0.5 * w.com_velocity * np.sum(np.asarray(w.com_velocity_axes) * err ** 2)
+    # (64): each point's force at its foot's mean, at the interval's start
+    f = X.get_np(chi, "f")
+    expected["force_distribution"] = 0.5 * w.force_distribution * sum(
+        np.sum((f[:, idx] - f[:, idx].mean(axis=1, keepdims=True)) ** 2) for idx in P.feet_index.values())
+    # (61): the soles' x axes along the heading, their y axes across it (Pinocchio's sole frames)
+    q1 = icub.pin_configuration(X.get_np(chi1, "p_B"), X.get_np(chi1, "rho"), X.get_np(chi1, "s"))
+    r = []
+    for foot in ("left", "right"):
+        Rf = icub.frame_placement(q1, icub.foot_frames[foot]).rotation
+        r += [np.cross([np.cos(0.3), np.sin(0.3)], Rf[:2, 0]), np.dot([np.cos(0.3), np.sin(0.3)], Rf[:2, 1])]
+    expected["foot_yaw"] = 0.5 * w.foot_yaw * np.sum(np.square(r))
+    for name, v in expected.items():
+        assert value(P, name, *point) == pytest.approx(v, rel=1e-9, abs=1e-12), name
+
+
+@pytest.mark.parametrize("name", ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
+                                  "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture",
+                                  "support", "ground"])
+def test_cost_gradient_matches_finite_differences(problem, point, name):
+    import casadi as ca
+    P = problem
+    chi, u, chi1, ref, kw = point
+    z0 = np.concatenate([chi, u, chi1])
+    nx, nu = P.nx, P.nu
+    zs = ca.SX.sym("z", z0.size)
+    term = P.costs[name](zs[:nx], zs[nx:nx + nu], zs[nx + nu:], ref, kw)
+    grad = np.asarray(ca.Function("g", [zs], [ca.gradient(term, zs)])(z0)).ravel()
+    f = ca.Function("f", [zs], [term])
+    fd = np.array([(float(f(z0 + STEP * e)) - float(f(z0 - STEP * e))) / (2 * STEP) for e in np.eye(z0.size)])
+    scale = max(1.0, np.abs(fd).max())
+    assert np.abs(grad - fd).max() <= 1e-5 * scale, (name, np.abs(grad - fd).max(), scale)
+    assert np.abs(grad).max() > 0, name
+
+
+@pytest.mark.parametrize("name", ["defect", "kinematics", "momentum", "ineq", "complementarity"])
+def test_constraint_jacobian_matches_finite_differences(problem, point, name):
+    """Each row group of an interval (ocp.DCCProblem.constraints) at the same point: its rows are
+    the interval's, and its Jacobian in (chi_k, U_k, chi_k+1) is the central finite difference's."""
+    import casadi as ca
+    P = problem
+    chi, u, chi1, ref, kw = point
+    rows = np.asarray(P.constraints[name](chi, u, chi1, ref, kw)).ravel()
+    np.testing.assert_array_equal(rows, np.asarray(P.interval(*point)[0]).ravel()[P.g_slices[name]])
+    z0 = np.concatenate([chi, u, chi1])
+    nx, nu = P.nx, P.nu
+    zs = ca.SX.sym("z", z0.size)
+    g = P.constraints[name](zs[:nx], zs[nx:nx + nu], zs[nx + nu:], ref, kw)
+    J = np.asarray(ca.Function("J", [zs], [ca.jacobian(g, zs)])(z0))
+    f = ca.Function("f", [zs], [g])
+    fd = np.column_stack([(np.asarray(f(z0 + STEP * e)) - np.asarray(f(z0 - STEP * e))).ravel() / (2 * STEP)
+                          for e in np.eye(z0.size)])
+    scale = np.maximum(1.0, np.abs(fd).max(axis=1, keepdims=True))
+    assert np.all(np.abs(J - fd) <= 1e-5 * scale), (name, np.abs(J - fd).max())
