@@ -33,16 +33,16 @@ dcc_planner:
       knots: 20
       # duration of one interval [s]
       dt: 0.1
-      # the state an interval's rows and costs read at its end: 'knot', the next knot's state; 'prediction', the Euler step of the dynamics from the interval's own state and control (equal on a plan that meets the dynamics), so that each interval depends on (x_k, u_k) alone: the stage form of Riccati solvers (docs/design.md) (knot | prediction)
+      # what an interval's rows and costs read at its end: 'knot', x_k+1; 'prediction', x_k + dt f(x_k, u_k) (the stage form) (knot | prediction)
       interval_end: knot
     contact:
       # normal complementarity variant (dcc | hyperbolic | classical)
       normal: dcc
       # planar complementarity variant (tanh | relaxed)
       planar: tanh
-      # what a contact point is in the problem: 'kinematic', p_i the forward kinematics of the joints (44) and p_i' its displacement between knots over dt, the tanh planar condition once per foot (complementarity.foot_planar_dcc): a smaller, full-rank problem; 'states', the report's: p_i a state tied to the joints by the equality (44), its velocity a control (38) (docs/design.md) (kinematic | states)
+      # contact points: 'kinematic', the joints' forward kinematics (44), planar condition per foot; 'states', tied by (44) (kinematic | states)
       points: kinematic
-      # how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) at each interval's start, as (14) reads (a point can then carry force in the air at a knot); 'difference' bounds the product's finite difference, (phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at every knot; 'both_ends' imposes (14) at each interval's end too; 'invariant' adds h n^T f <= eps / K_bs at every knot, which (14) keeps in continuous time (the rate and both_ends forms ask it at the horizon's last knot) (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
+      # how DCC (14) holds between knots: rate, difference, both_ends or invariant (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
       dcc_discretization: rate
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3
@@ -80,7 +80,7 @@ dcc_planner:
       # bound on each quaternion-rate component u_rho [1/s]
       max_quaternion_rate: 2.0
     weights:
-      # Gamma_p: mean contact point towards its target (eq. 57). The authors published 100; with 100 the iCub walk to (0.3, 0.3) stopped 0.137 m short, standing on one foot, and with 1000 it reached its goal, as the iCub straight, turning and variant walks and the TALOS walk do [1/m^2]
+      # Gamma_p: mean contact point towards its target (eq. 57); the authors published 100 [1/m^2]
       contact_centroid: 1000.0
       # Gamma_Gh^p: linear momentum towards m x'* (eq. 58)
       com_velocity: 1.0
@@ -100,13 +100,13 @@ dcc_planner:
       joint_posture_gain: 1.0
       # Gamma_swing: planar point motion only at swing height (eq. 66)
       swing: 1000.0
-      # the sum of the contact points' heights, faded in within targets.settle_distance of the goal: there a foot lands instead of hovering, which (57) alone does not ask since it averages airborne points too (an addition to the report) [1/m]
+      # the contact points' heights near the goal, so that a foot lands (an addition to the report) [1/m]
       ground_contact: 10.0
-      # the CoM (x, y) towards the mean contact point, faded in like ground_contact, so that the walk ends standing on both feet (an addition to the report). With 100 and contact points from the joints, the iCub and TALOS walks to 0.5 m ended with the weight on one foot [1/m^2]
+      # the CoM (x, y) over the mean contact point near the goal, to end on both feet (an addition) [1/m^2]
       support_centre: 1000.0
       # Gamma_yaw: both feet towards the goal yaw (eq. 61)
       foot_yaw: 2000.0
-      # at the horizon's last knot, the capture point towards the centre of pressure, so that no plan ends falling (an addition to the report) [1/m^2]
+      # the capture point over the centre of pressure at the last knot (an addition to the report) [1/m^2]
       terminal_capture: 100000.0
       # Gamma_regu_p: contact-point controls towards zero (eq. 67)
       point_velocity: 1.0
@@ -115,13 +115,13 @@ dcc_planner:
     targets:
       # h*: desired swing height of the contact points (eq. 66) [m]
       swing_height: 0.02
-      # |x'*|: desired CoM speed towards the target (eq. 58); the authors asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one step in 5 s, 0.15 walked there at 0.073 m/s [m/s]
+      # |x'*|: desired CoM speed towards the target (eq. 58); the authors asked 0.05-0.07 [m/s]
       com_speed: 0.15
-      # within this distance of the goal the settle weights (ground_contact, support_centre) fade in, linearly, to their full values at the goal [m]
+      # distance to the goal within which ground_contact and support_centre fade in [m]
       settle_distance: 0.3
-      # how far ahead of the current mean contact point its target is put, towards the goal, each cycle (the authors' 0.1 m increments) [m]
+      # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
-      # how far from the feet's current yaw towards the goal yaw the feet's and the orientation frame's yaw targets (eqs. 61, 62) are put, each cycle [rad]
+      # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]
       yaw_step: 0.2
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
@@ -134,11 +134,11 @@ dcc_planner:
       max_iterations: 1000
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
-      # a warm cycle's budget: the warm-started solve, its retry and the recovery stop together after this CPU time of the planning thread; the cycle then publishes the previous plan or the standing reference [s]
+      # CPU-time budget of a warm cycle's solve, retry and recovery together [s]
       warm_max_cpu_time: 30.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
-      # structured: one interval's derivatives compiled to C and assembled; casadi: CasADi differentiates the whole horizon (virtual machine) (structured | casadi)
+      # structured (one interval's derivatives compiled to C) or casadi (the whole horizon, virtual machine) (structured | casadi)
       derivatives: structured
       # Ipopt's sparse linear solver (mumps)
       linear_solver: mumps
@@ -156,29 +156,29 @@ dcc_planner:
       warm_start_push: 1.0e-06
       # Ipopt mu_init of warm-started solves
       warm_start_mu: 0.0001
-      # the warm start's new tail knots: held (the last knot and control repeated, which breaks the dynamics there) or feasible (re-solved from the old last knot over those intervals) (hold | feasible)
+      # the warm start's new tail knots: hold (last knot repeated) or feasible (re-solved from the old last knot) (hold | feasible)
       shift: feasible
-      # intervals of each of the feasible shift's tail solves (a longer shift solves several in turn; one interval at a time did worse, measured)
+      # intervals of each tail solve of the feasible shift
       tail_knots: 2
       # Ipopt max_iter of the feasible shift's tail solve
       tail_max_iterations: 100
-      # initial guess of the first (cold) solve: the standing state at every knot with one foot's forces moved to the other, which breaks the left/right symmetry (no footstep position or timing is in it) (standing | unload-left | unload-right)
+      # the cold start's first guess: standing, one foot's forces moved to the other (no footstep in it) (standing | unload-left | unload-right)
       first_guess: unload-left
-      # converged first plans from standing to warm-start the first solve from (plan_library.py): 'shipped' (the package's config/plans), a folder, or '' for none; an entry of another problem is never used, and without a match, or if its solve fails, the cold start runs
+      # converged first plans to warm-start from: 'shipped' (config/plans), a folder, or '' for none
       plan_library: shipped
-      # the cold solve is a continuation: solved with the complementarity relaxations scaled by each factor in turn, each warm-starting the next; the last must be 1
+      # the cold start's continuation: relaxations scaled by each factor in turn; the last must be 1
       cold_start_relaxations: [3.0, 1.0]
-      # the cold start's last try, after the configured continuation, a longer one and the mirrored guess have failed. Measured from standing, goal 1 m ahead: the three failed in restoration and this converged in 547 iterations (first, it left TALOS standing)
+      # the cold start's last continuation, after the others and the mirrored guess failed
       cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
-      # the normal complementarity variant whose cold plan starts the cold start of another configured variant (its continuation runs from that plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: from the unloaded-foot guess the classical variant stood for 5 s, from the DCC plan it reached the goal (dcc | hyperbolic | classical)
+      # the normal variant whose cold plan starts the cold start of another configured variant (dcc | hyperbolic | classical)
       cold_start_normal: dcc
-      # how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result outside solver.constraint_tolerance is solved again by Ipopt) (converged | rti)
+      # a warm cycle: converged (Ipopt) or rti (solver.rti_steps SQP steps, then Ipopt if infeasible) (converged | rti)
       mode: converged
       # SQP steps of a warm cycle in solver.mode rti (full steps)
       rti_steps: 5
-      # the QP of solver.mode rti: piqp, on the whole exact Hessian regularised by a multiple of the identity; hpipm, by Riccati recursion on the stage form (horizon.interval_end prediction), each stage's Hessian block with its eigenvalues clipped (core/stage_rti.py) (piqp | hpipm)
+      # the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the stage form, core/stage_rti.py) (piqp | hpipm)
       rti_qp: piqp
-      # after a failed warm solve and its retry from the shifted plan without multipliers: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
+      # after a failed warm solve and its retry: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     walk:
       # knots the horizon advances per cycle
@@ -202,7 +202,7 @@ dcc_planner:
       contact_height: 0.002
       # failed solves in a row after which the node publishes the safe standing reference and walk gives up (planning_core)
       max_consecutive_failures: 3
-      # MCAP log of every input and output: a path, 'auto' (a new file under $ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none
+      # MCAP log of every input and output: a path, 'auto' (under $ROS_LOG_DIR or ~/.ros/log), or '' for none
       log: auto
       # period of dcc_planner/status while waiting [s]
       status_period: 1.0

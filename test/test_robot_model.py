@@ -84,7 +84,7 @@ def test_symbolic_momentum_matches_pinocchio_with_velocity(icub, icub_symbolic):
         pin.computeCentroidalMomentum(m, d, q, v)
         h_pin = np.concatenate([d.hg.linear, d.hg.angular])
         p_B, rho_B, s = icub.planner_state(q)
-        nu = np.concatenate([v[:6], v[6:][icub._to_model]])
+        nu = np.concatenate([v[:6], v[6:][icub.joint_index]])
         h_sym = icub_symbolic.centroidal_momentum(p_B, rho_B, s, nu).full().ravel()
         assert np.allclose(h_sym, h_pin, atol=1e-10)
 

@@ -119,11 +119,9 @@ class HorizonSettings:
 
     knots: int = param(20, "number of control intervals N in the horizon", lo=1, hi=200)
     dt: float = param(0.1, "duration of one interval", unit="s", lo=0.001, hi=1.0)
-    interval_end: str = param("knot", "the state an interval's rows and costs read at its end: 'knot', the "
-                              "next knot's state; 'prediction', the Euler step of the dynamics from the "
-                              "interval's own state and control (equal on a plan that meets the dynamics), "
-                              "so that each interval depends on (x_k, u_k) alone: the stage form of Riccati "
-                              "solvers (docs/design.md)", choices=("knot", "prediction"))
+    interval_end: str = param("knot", "what an interval's rows and costs read at its end: 'knot', x_k+1; "
+                                      "'prediction', x_k + dt f(x_k, u_k) (the stage form)",
+                              choices=("knot", "prediction"))
 
 
 @dataclass(frozen=True)
@@ -133,20 +131,11 @@ class ContactSettings:
     normal: str = param("dcc", "normal complementarity variant",
                         choices=NORMAL_KINDS)
     planar: str = param("tanh", "planar complementarity variant", choices=PLANAR_KINDS)
-    points: str = param("kinematic", "what a contact point is in the problem: 'kinematic', p_i the forward "
-                        "kinematics of the joints (44) and p_i' its displacement between knots over dt, the "
-                        "tanh planar condition once per foot (complementarity.foot_planar_dcc): a smaller, "
-                        "full-rank problem; 'states', the report's: p_i a state tied to the joints by the "
-                        "equality (44), its velocity a control (38) (docs/design.md)",
+    points: str = param("kinematic", "contact points: 'kinematic', the joints' forward kinematics (44), "
+                                     "planar condition per foot; 'states', tied by (44)",
                         choices=("kinematic", "states"))
-    dcc_discretization: str = param("rate", "how DCC (14) holds between knots: 'rate' bounds d/dt(h n^T f) "
-                                    "at each interval's start, as (14) reads (a point can then carry force in "
-                                    "the air at a knot); 'difference' bounds the product's finite difference, "
-                                    "(phi_k+1 - phi_k)/dt <= -K_bs phi_k + eps, so that h n^T f <= dt eps at "
-                                    "every knot; 'both_ends' imposes (14) at each interval's end too; 'invariant' adds "
-                                    "h n^T f <= eps / K_bs at every knot, which (14) keeps in continuous time (the "
-                                    "rate and both_ends forms ask it at the horizon's last knot) "
-                                    "(complementarity.DCC_DISCRETIZATIONS)",
+    dcc_discretization: str = param("rate", "how DCC (14) holds between knots: rate, difference, both_ends "
+                                            "or invariant (complementarity.DCC_DISCRETIZATIONS)",
                                     choices=("rate", "difference", "both_ends", "invariant"))
     friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
     dcc_gain: float = param(20.0, "DCC Baumgarte gain K_bs (eq. 14)", unit="1/s", lo=0.0, hi=1e4)
@@ -188,10 +177,8 @@ class LimitSettings:
 class WeightSettings:
     """Weights w of the cost (69); each term's equation in its description."""
 
-    contact_centroid: float = param(1000.0, "Gamma_p: mean contact point towards its target (eq. 57). The "
-                                    "authors published 100; with 100 the iCub walk to (0.3, 0.3) stopped 0.137 m "
-                                    "short, standing on one foot, and with 1000 it reached its goal, as the "
-                                    "iCub straight, turning and variant walks and the TALOS walk do", unit="1/m^2", lo=0.0, hi=1e6)
+    contact_centroid: float = param(1000.0, "Gamma_p: mean contact point towards its target (eq. 57); the "
+                                            "authors published 100", unit="1/m^2", lo=0.0, hi=1e6)
     com_velocity: float = param(1.0, "Gamma_Gh^p: linear momentum towards m x'* (eq. 58)", lo=0.0, hi=1e6)
     com_velocity_axes: list = param([10.0, 0.1, 1.0], "per-axis weights W_v of eq. (58): along the "
                                     "direction of travel, across it, vertical", lo=0.0, hi=1e6, length=3)
@@ -207,19 +194,14 @@ class WeightSettings:
     joint_posture_gain: float = param(1.0, "K_s of eq. (65)", unit="1/s", lo=0.0, hi=1e3)
     swing: float = param(1000.0, "Gamma_swing: planar point motion only at swing height (eq. 66)",
                          lo=0.0, hi=1e7)
-    ground_contact: float = param(10.0, "the sum of the contact points' heights, faded in "
-                                  "within targets.settle_distance of the goal: there a foot lands instead of "
-                                  "hovering, which (57) alone does not ask since it averages airborne points "
-                                  "too (an addition to the report)", unit="1/m", lo=0.0, hi=1e7)
-    support_centre: float = param(1000.0, "the CoM (x, y) towards the mean contact point, faded in like "
-                                  "ground_contact, so that the walk ends standing on both feet (an addition "
-                                  "to the report). With 100 and contact points from the joints, the iCub and "
-                                  "TALOS walks to 0.5 m ended with the weight on one foot", unit="1/m^2",
+    ground_contact: float = param(10.0, "the contact points' heights near the goal, so that a foot lands "
+                                        "(an addition to the report)", unit="1/m", lo=0.0, hi=1e7)
+    support_centre: float = param(1000.0, "the CoM (x, y) over the mean contact point near the goal, to "
+                                          "end on both feet (an addition)", unit="1/m^2",
                                   lo=0.0, hi=1e7)
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
-    terminal_capture: float = param(1e5, "at the horizon's last knot, the capture point towards the "
-                                    "centre of pressure, so that no plan ends falling (an addition to "
-                                    "the report)", unit="1/m^2", lo=0.0, hi=1e9)
+    terminal_capture: float = param(1e5, "the capture point over the centre of pressure at the last knot "
+                                         "(an addition to the report)", unit="1/m^2", lo=0.0, hi=1e9)
     point_velocity: float = param(1.0, "Gamma_regu_p: contact-point controls towards zero (eq. 67)",
                                   lo=0.0, hi=1e6)
     force_rate: float = param(1e-4, "Gamma_regu_f: force-rate controls towards zero (eq. 68)",
@@ -233,16 +215,14 @@ class TargetSettings:
     swing_height: float = param(0.02, "h*: desired swing height of the contact points (eq. 66)", unit="m",
                                 lo=0.0, hi=0.5)
     com_speed: float = param(0.15, "|x'*|: desired CoM speed towards the target (eq. 58); the authors "
-                             "asked 0.05-0.07 and got 0.027 m/s. Measured here, goal 1 m ahead: 0.1 gave one "
-                             "step in 5 s, 0.15 walked there at 0.073 m/s", unit="m/s", lo=0.0, hi=2.0)
-    settle_distance: float = param(0.3, "within this distance of the goal the settle weights "
-                                   "(ground_contact, support_centre) fade in, linearly, to their full "
-                                   "values at the goal", unit="m", lo=0.0, hi=10.0)
-    target_step: float = param(0.1, "how far ahead of the current mean contact point its target is "
-                               "put, towards the goal, each cycle (the authors' 0.1 m increments)", unit="m",
+                                   "asked 0.05-0.07", unit="m/s", lo=0.0, hi=2.0)
+    settle_distance: float = param(0.3, "distance to the goal within which ground_contact and "
+                                        "support_centre fade in", unit="m", lo=0.0, hi=10.0)
+    target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
+                                    "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
-    yaw_step: float = param(0.2, "how far from the feet's current yaw towards the goal yaw the feet's and "
-                            "the orientation frame's yaw targets (eqs. 61, 62) are put, each cycle", unit="rad",
+    yaw_step: float = param(0.2, "how far towards the goal yaw the feet's and frame's yaw targets (eqs. "
+                                 "61, 62) move each cycle", unit="rad",
                             lo=0.0, hi=3.2)
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
@@ -257,14 +237,13 @@ class SolverSettings:
     max_iterations: int = param(1000, "Ipopt max_iter per solve (a cold start from standing takes 850-2300)",
                                 lo=1, hi=100000)
     max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
-    warm_max_cpu_time: float = param(30.0, "a warm cycle's budget: the warm-started solve, its retry and the "
-                                     "recovery stop together after this CPU time of the planning thread; the "
-                                     "cycle then publishes the previous plan or the standing reference",
+    warm_max_cpu_time: float = param(30.0, "CPU-time budget of a warm cycle's solve, retry and recovery "
+                                           "together",
                                      unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
                          choices=("gauss-newton", "exact", "limited-memory"))
-    derivatives: str = param("structured", "structured: one interval's derivatives compiled to C and "
-                             "assembled; casadi: CasADi differentiates the whole horizon (virtual machine)",
+    derivatives: str = param("structured", "structured (one interval's derivatives compiled to C) or "
+                                           "casadi (the whole horizon, virtual machine)",
                              choices=("structured", "casadi"))
     linear_solver: str = param("mumps", "Ipopt's sparse linear solver", choices=("mumps",))
     acceptable_tolerance: float = param(1e-2, "Ipopt acceptable_tol: optimality accepted early (the "
@@ -276,44 +255,30 @@ class SolverSettings:
     warm_start_push: float = param(1e-6, "Ipopt warm_start_bound_push and mult/slack pushes (the "
                                    "authors' 1e-2 took 2-3x the iterations here)", lo=1e-12, hi=1.0)
     warm_start_mu: float = param(1e-4, "Ipopt mu_init of warm-started solves", lo=1e-12, hi=10.0)
-    shift: str = param("feasible", "the warm start's new tail knots: held (the last knot and control "
-                       "repeated, which breaks the dynamics there) or feasible (re-solved from the old last "
-                       "knot over those intervals)", choices=("hold", "feasible"))
-    tail_knots: int = param(2, "intervals of each of the feasible shift's tail solves (a longer shift "
-                            "solves several in turn; one interval at a time did worse, measured)", lo=1, hi=50)
+    shift: str = param("feasible", "the warm start's new tail knots: hold (last knot repeated) or feasible "
+                                   "(re-solved from the old last knot)", choices=("hold", "feasible"))
+    tail_knots: int = param(2, "intervals of each tail solve of the feasible shift", lo=1, hi=50)
     tail_max_iterations: int = param(100, "Ipopt max_iter of the feasible shift's tail solve", lo=1, hi=10000)
-    first_guess: str = param("unload-left", "initial guess of the first (cold) solve: the standing state "
-                             "at every knot with one foot's forces moved to the other, which breaks the "
-                             "left/right symmetry (no footstep position or timing is in it)",
+    first_guess: str = param("unload-left", "the cold start's first guess: standing, one foot's forces "
+                                            "moved to the other (no footstep in it)",
                              choices=("standing", "unload-left", "unload-right"))
-    plan_library: str = param("shipped", "converged first plans from standing to warm-start the first solve "
-                              "from (plan_library.py): 'shipped' (the package's config/plans), a folder, or '' "
-                              "for none; an entry of another problem is never used, and without a match, or "
-                              "if its solve fails, the cold start runs")
-    cold_start_relaxations: list = param([3.0, 1.0], "the cold solve is a continuation: solved with "
-                                         "the complementarity relaxations scaled by each factor in turn, "
-                                         "each warm-starting the next; the last must be 1", lo=1.0, hi=1e4)
-    cold_start_last_relaxations: list = param([30.0, 10.0, 3.0, 1.0], "the cold start's last try, after "
-                                              "the configured continuation, a longer one and the mirrored "
-                                              "guess have failed. Measured from standing, goal 1 m ahead: the "
-                                              "three failed in restoration and this converged in 547 "
-                                              "iterations (first, it left TALOS standing)", lo=1.0, hi=1e4)
-    cold_start_normal: str = param("dcc", "the normal complementarity variant whose cold plan starts the cold "
-                                   "start of another configured variant (its continuation runs from that "
-                                   "plan; the usual tries follow if it fails). Measured, goal 0.5 m ahead: "
-                                   "from the unloaded-foot guess the classical variant stood for 5 s, from "
-                                   "the DCC plan it reached the goal", choices=NORMAL_KINDS)
-    mode: str = param("converged", "how a warm cycle solves: converged (Ipopt to its tolerances) or rti (a "
-                      "bounded number of SQP steps, solver.rti_steps, from the feasible shift; a result "
-                      "outside solver.constraint_tolerance is solved again by Ipopt)", choices=("converged", "rti"))
+    plan_library: str = param("shipped", "converged first plans to warm-start from: 'shipped' "
+                                         "(config/plans), a folder, or '' for none")
+    cold_start_relaxations: list = param([3.0, 1.0], "the cold start's continuation: relaxations scaled by "
+                                                     "each factor in turn; the last must be 1", lo=1.0, hi=1e4)
+    cold_start_last_relaxations: list = param([30.0, 10.0, 3.0, 1.0], "the cold start's last continuation, "
+                                                                      "after the others and the mirrored guess failed",
+                                              lo=1.0, hi=1e4)
+    cold_start_normal: str = param("dcc", "the normal variant whose cold plan starts the cold start of "
+                                          "another configured variant", choices=NORMAL_KINDS)
+    mode: str = param("converged", "a warm cycle: converged (Ipopt) or rti (solver.rti_steps SQP steps, "
+                                   "then Ipopt if infeasible)", choices=("converged", "rti"))
     rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps)", lo=1, hi=100)
-    rti_qp: str = param("piqp", "the QP of solver.mode rti: piqp, on the whole exact Hessian regularised by a "
-                        "multiple of the identity; hpipm, by Riccati recursion on the stage form "
-                        "(horizon.interval_end prediction), each stage's Hessian block with its eigenvalues "
-                        "clipped (core/stage_rti.py)", choices=("piqp", "hpipm"))
-    recovery: str = param("cold-continuation", "after a failed warm solve and its retry from the shifted "
-                          "plan without multipliers: none, or the cold start's continuation from the "
-                          "shifted plan", choices=("none", "cold-continuation"))
+    rti_qp: str = param("piqp", "the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the "
+                                "stage form, core/stage_rti.py)", choices=("piqp", "hpipm"))
+    recovery: str = param("cold-continuation", "after a failed warm solve and its retry: none, or the cold "
+                                               "start's continuation from the shifted plan",
+                          choices=("none", "cold-continuation"))
 
 
 @dataclass(frozen=True)
@@ -341,8 +306,8 @@ class NodeSettings:
     max_consecutive_failures: int = param(3, "failed solves in a row after which the node publishes the "
                                           "safe standing reference and walk gives up (planning_core)",
                                           lo=1, hi=1000)
-    log: str = param("auto", "MCAP log of every input and output: a path, 'auto' (a new file under "
-                     "$ROS_LOG_DIR or ~/.ros/log, dcc_planner_<date>.mcap), or '' for none")
+    log: str = param("auto", "MCAP log of every input and output: a path, 'auto' (under $ROS_LOG_DIR or "
+                             "~/.ros/log), or '' for none")
     status_period: float = param(1.0, "period of dcc_planner/status while waiting", unit="s",
                                  lo=0.01, hi=60.0)
 
