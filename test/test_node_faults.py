@@ -22,7 +22,7 @@ from dcc_planner_ros.ros.node import PlannerNode
 from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
 from dcc_planner_ros.core.robot_model import RobotModel
 from dcc_planner_ros.core.settings import Settings
-from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
+from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, stamp_to_ns
 
 
 def _numbers(msg):
@@ -219,10 +219,25 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
     # the previous plan shifted by the time elapsed while it lasts; here the clock is the wall's and a
     # cycle takes longer than the 2 s horizon, so the plan may be used up: then the standing reference
     assert failed_cycle.get("success") is False, failed_cycle
-    elapsed = failed_cycle.get("knots_since_last_plan")
-    expected = "previous-plan" if elapsed is not None and elapsed < planner.settings.horizon.knots else "standing"
-    assert failed_cycle.get("mode") == expected, failed_cycle
+    # the expected mode from what was published: each cycle's references are stamped with the state it
+    # planned from, and its status says whether its solve converged
+    converged = {}
+    for m in outputs["dcc_planner/status"]:
+        values = {kv.key: kv.value for kv in m.status[0].values}
+        if "state_stamp_ns" in values:
+            converged[int(values["state_stamp_ns"])] = values["success"] == "True"
+    plans = {stamp_to_ns(m.header.stamp): m for m in outputs["dcc_planner/joint_trajectory"]}
+    failed = failed_cycle["state_stamp_ns"]
+    last_ok = max(t for t, ok in converged.items() if ok and t < failed)
+    knots = round((failed - last_ok) * 1e-9 / planner.settings.horizon.dt)
+    expected = "previous-plan" if knots < planner.settings.horizon.knots else "standing"
+    assert failed_cycle.get("mode") == expected, (failed_cycle, knots)
     assert f"{expected}: " in texts, "the failed solve is flagged in the status"
+    published_plan = plans[failed].points
+    if expected == "previous-plan":   # the last converged plan, from the knot the robot has reached
+        assert np.allclose(published_plan[0].positions, plans[last_ok].points[knots].positions)
+    else:                             # the standing reference: at rest
+        assert max(abs(v) for pt in published_plan for v in pt.velocities) == 0.0
     assert cycles >= 4, f"the node kept planning ({cycles} cycles)"
     # overload: the state at 1 kHz during the solve, only the newest kept, memory and queues bounded
     assert during_solve, f"the load ran while no solve was under way ({sum(solving)} of {len(solving)} samples)"

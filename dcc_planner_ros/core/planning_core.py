@@ -106,7 +106,8 @@ class PlanningCore:
         sol = self.planner.plan(chi, goal, shift_knots=shift)
         check = self.planner.check(sol)
         dist, yaw_err = self.planner.goal_errors(chi, goal)
-        info = {"success": sol.success, "status": sol.status, "solve_time_s": round(sol.solve_time_s, 4),
+        info = {"state_stamp_ns": int(stamp_ns), "success": sol.success, "status": sol.status,
+                "solve_time_s": round(sol.solve_time_s, 4),
                 "iterations": sol.iterations, "distance_to_goal_m": round(dist, 4),
                 "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.extra.get("attempts", [])),
                 **check_values(check)}
