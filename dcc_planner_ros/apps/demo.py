@@ -87,7 +87,7 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     t0 = time.monotonic()
     last_goal = -1.0
     progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
-             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan is a cold start")
+             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan from a shipped plan, or else a cold start")
     try:
         while time.monotonic() - t0 < time_limit_s and len(rows) < max_cycles:
             rclpy.spin_once(demo, timeout_sec=0.2)
