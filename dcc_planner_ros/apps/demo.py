@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.contact_state import foot_down, load_threshold, touchdowns
+from ..core.contact_state import feet_down, load_threshold, touchdowns
 from ..core.goal_monitor import GoalMonitor
 from ..core.robot_model import STANDARD_GRAVITY
 
@@ -87,7 +87,8 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     t0 = time.monotonic()
     last_goal = -1.0
     progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
-             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan from a shipped plan, or else a cold start")
+             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan from a "
+             "shipped plan, or else a cold start")
     try:
         while time.monotonic() - t0 < time_limit_s and len(rows) < max_cycles:
             rclpy.spin_once(demo, timeout_sec=0.2)
@@ -141,7 +142,7 @@ def _both_feet_down(points, forces, feet, threshold) -> bool:
         return False
     P = contact_points_to_arrays(points[max(points)])[1][0].T           # (3, nc)
     F = forces_from_message(forces[len(forces) - 1])[0].T
-    return all(bool(foot_down(P, F, idx, threshold)) for idx in feet.values())
+    return feet_down(P, F, feet, threshold)
 
 
 def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass) -> dict:

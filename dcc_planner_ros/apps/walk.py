@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.contact_state import foot_down, load_threshold, touchdowns
+from ..core.contact_state import feet_down, load_threshold, touchdowns
 from ..core.goal_monitor import GoalMonitor
 from ..core.kinematic_robot import KinematicRobot
 from ..core.ocp import DCCProblem
@@ -104,9 +104,8 @@ def plan_check_maxima(checks: list) -> dict:
 
 def both_feet_down(problem: DCCProblem, chi: np.ndarray) -> bool:
     """Both feet loaded with their points on the ground (contact_state.foot_down)."""
-    P, F = problem.points(chi), problem.X.get_np(chi, "f")
-    threshold = load_threshold(problem.robot.mass)
-    return all(bool(foot_down(P, F, idx, threshold)) for idx in problem.feet_index.values())
+    return feet_down(problem.points(chi), problem.X.get_np(chi, "f"), problem.feet_index,
+                     load_threshold(problem.robot.mass))
 
 
 def walk_touchdowns(problem: DCCProblem, times: list, states: list) -> list[dict]:

@@ -35,6 +35,11 @@ def foot_down(P: np.ndarray, F: np.ndarray, idx: list, threshold: float) -> np.n
     return (F[..., 2, idx].sum(axis=-1) > threshold) & (P[..., 2, idx].max(axis=-1) < GROUND_HEIGHT)
 
 
+def feet_down(P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) -> bool:
+    """Whether every foot is down (foot_down) at one knot; P, F are (3, nc)."""
+    return all(bool(foot_down(P, F, idx, threshold)) for idx in feet_index.values())
+
+
 def foot_yaw_from_points(points: np.ndarray) -> float:
     """Heading of a foot from its four corner points (3, 4), ordered front-left, front-right, back-left, back-right."""
     front, back = points[:2, :2].mean(axis=1), points[:2, 2:].mean(axis=1)

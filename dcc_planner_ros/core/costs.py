@@ -20,9 +20,9 @@ def centroid(points):
     return ca.sum2(points) / points.shape[1]
 
 
-def centroid_residual(points_end, target):
+def centroid_residual(centroid_end, target):
     """(57): the contact points' centroid (x, y) at the target p*."""
-    return centroid(points_end)[0:2] - target
+    return centroid_end[0:2] - target
 
 
 def com_velocity_residual(h_end, mass: float, com_velocity, travel_cs, axes):

@@ -406,7 +406,7 @@ class DCCProblem:
             r_swing = costs.swing_residual(p[2, :].T, planar_rate, tgt.swing_height)
             r_up = ca.vec(planar_rate)                                                      # (67), u_p* = 0
         named = {   # name: (weight, residual)
-            "centroid": (wts.contact_centroid, costs.centroid_residual(p1, R.get(ref, "centroid_target"))),  # (57)
+            "centroid": (wts.contact_centroid, costs.centroid_residual(centroid, R.get(ref, "centroid_target"))),  # (57)
             "com_velocity": (wts.com_velocity, costs.com_velocity_residual(
                 X.get(fn, "h"), m, R.get(ref, "com_velocity"), R.get(ref, "travel_yaw"), wts.com_velocity_axes)),
             "frame": (w_frame, costs.frame_residual(R.get(ref, "frame_rotation"),

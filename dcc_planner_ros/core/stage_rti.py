@@ -13,7 +13,7 @@ Each step evaluates the compiled functions of the Ipopt NLP (structured_nlp), pe
 into that order, makes each stage's block of the exact Hessian positive definite by clipping its
 eigenvalues (a convex QP that keeps the curvature of every direction that has it), and takes the
 full QP step with the QP's multipliers. No line search: an l1-merit backtracking cut the steps to
-1/32-1/4 on the walk's warm-start points (docs/design.md, "The bounded cycle on the stage form").
+1/32-1/4 on the walk's warm-start points (docs/design.md, "The stage form and a Riccati QP").
 
 The solver is called as CasADi's nlpsol functions are (``solver(**args)``, ``solver.stats()``),
 with the rows in the problem's own order.
@@ -107,7 +107,9 @@ class StageRTI:
         w = np.array(x0, dtype=float).ravel()
         p = np.asarray(p, dtype=float).ravel()
         lbx, ubx = np.asarray(lbx, dtype=float), np.asarray(ubx, dtype=float)
-        lba0, uba0 = np.asarray(lbg, dtype=float)[perm], np.asarray(ubg, dtype=float)[perm]
+        lbg, ubg = np.asarray(lbg, dtype=float)[perm], np.asarray(ubg, dtype=float)[perm]
+        # a row negated (the gaps) has its bounds negated and swapped
+        lba0, uba0 = np.where(sign > 0, lbg, -ubg), np.where(sign > 0, ubg, -lbg)
         lam_g = np.zeros(len(perm)) if lam_g0 is None else np.asarray(lam_g0, dtype=float)
         lam_x = np.zeros(self.n_w) if lam_x0 is None else np.asarray(lam_x0, dtype=float)
         t_fun = t_qp = 0.0
