@@ -125,6 +125,8 @@ dcc_planner:
       yaw_step: 0.2
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
+      # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)
+      com_velocity_axes: travel
     solver:
       # Ipopt tol
       tolerance: 0.001

@@ -156,3 +156,39 @@ def test_dcc_difference_keeps_the_product_below_dt_eps():
     assert phi1[keep].max() <= dt * prm.dcc_epsilon + 1e-12
     rate_ok = admissible & (normal_residual("dcc", prm, h, f, h_dot, f_dot) == 0.0)
     assert phi1[rate_ok].max() > 10 * dt * prm.dcc_epsilon
+
+
+def test_the_plan_check_reads_between_knots(icub, icub_settings, icub_symbolic):
+    """The planner's check samples each interval (RecedingHorizonPlanner.between_knots): a point that
+    lifts while its force falls carries h n^T f in the air between two knots where the product is
+    zero, and a point that lands while its force already grows slides loaded before the knot at
+    which it is down."""
+    settings = icub_settings.replace(**{"horizon.knots": 2, "contact.points": "states",
+                                        "solver.derivatives": "casadi"})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    X = P.X
+    planner = RecedingHorizonPlanner(P)
+    chi = standing_state(P)
+    f_load = X.get_np(chi, "f")[2, 0]
+
+    def with_point(h, dx, f_z):
+        x = chi.copy()
+        p, f = X.get_np(x, "p").copy(), X.get_np(x, "f").copy()
+        p[2, 0], p[0, 0], f[:, 0] = h, p[0, 0] + dx, [0.0, 0.0, f_z]
+        X.set_np(x, "p", p)
+        X.set_np(x, "f", f)
+        return x
+
+    # lifted 1 cm unloaded at the middle knot: at every knot h n^T f = 0, halfway up it is not
+    hop = np.array([chi, with_point(LIFT, 0.0, 0.0), chi])
+    at_knots = max(float(np.max(P.points(x)[2] * X.get_np(x, "f")[2])) for x in hop[1:])
+    assert at_knots < 1e-12
+    slip, product = planner.between_knots(hop)
+    assert product == pytest.approx(0.25 * LIFT * f_load, rel=1e-9)      # h = LIFT/2, n^T f = f_load/2
+    # landing 5 mm up and 1 cm behind, unloaded, onto a knot where it carries 30 N: the last quarter
+    # of the interval carries 22.5 N while it moves at 0.1 m/s
+    landing = np.array([with_point(0.005, -0.01, 0.0), with_point(0.0, 0.0, 30.0), with_point(0.0, 0.0, 30.0)])
+    slip, _ = planner.between_knots(landing)
+    assert slip == pytest.approx(0.01 / P.dt, rel=1e-9)
+    # at rest every point stays put and on the ground
+    assert planner.between_knots(np.array([chi, chi, chi])) == pytest.approx((0.0, 0.0), abs=1e-12)

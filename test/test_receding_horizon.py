@@ -41,6 +41,25 @@ def test_target_moves_a_bounded_step_towards_the_goal(problem, icub_settings):
     assert np.linalg.norm(refs.com_velocity) < 0.1 * icub_settings.targets.com_speed
 
 
+@pytest.mark.parametrize("axes", ["travel", "heading"])
+def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_settings, icub_symbolic, axes):
+    """(58)'s W_v axes: along the direction to the goal, or along the feet's yaw target; the first
+    plan's are the direction of travel's either way (the shipped first plans were solved so)."""
+    settings = icub_settings.replace(**{"targets.com_velocity_axes": axes})
+    planner = RecedingHorizonPlanner(DCCProblem(icub, settings, icub_symbolic))
+    chi = standing_state(planner.problem)
+    goal = Goal(0.0, 0.3, 0.5)          # to the left, turning
+    refs = planner.references(chi, goal)
+    c = planner.centroid(chi)
+    travel = np.arctan2(goal.y - c[1], goal.x - c[0])
+    assert refs.travel_yaw == pytest.approx(travel if axes == "travel" else refs.foot_yaw, abs=1e-12)
+    assert refs.foot_yaw == pytest.approx(settings.targets.yaw_step, abs=1e-6)
+    assert planner.references(chi, goal, first=True).travel_yaw == pytest.approx(travel, abs=1e-12)
+    # the desired velocity points at the goal whatever the axes it is weighted in
+    v = refs.com_velocity
+    assert np.arctan2(v[1], v[0]) == pytest.approx(travel, abs=1e-12)
+
+
 def test_goal_errors_at_the_standing_start(problem):
     planner = RecedingHorizonPlanner(problem)
     chi = standing_state(problem)

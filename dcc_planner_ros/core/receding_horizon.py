@@ -42,6 +42,9 @@ def yaw_of(R: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
+CHECK_SUBSTEPS = 8      # samples per interval of the between-knots check (RecedingHorizonPlanner.between_knots)
+
+
 @dataclass
 class PlanCheck:
     """Independent checks of one solve (every knot)."""
@@ -50,8 +53,8 @@ class PlanCheck:
     max_com_consistency_error: float
     max_contact_point_error: float
     max_friction_violation: float
-    max_loaded_slip_speed: float     # planar speed of a loaded contact point (contact_state) [m/s]
-    max_contact_product: float       # h n^T f (eq. 8) at the knots after the first (the measured one) [N m]
+    max_loaded_slip_speed: float     # planar speed of a loaded contact point (contact_state), at and between knots [m/s]
+    max_contact_product: float       # h n^T f (eq. 8) after the initial (measured) state, at and between knots [N m]
 
 
 def _after(spent: Solution | None, sol: Solution) -> Solution:
@@ -95,7 +98,7 @@ class RecedingHorizonPlanner:
         d = float(np.linalg.norm(self.centroid(chi) - [goal.x, goal.y]))
         return d, abs(wrap_angle(self.feet_yaw(chi) - goal.yaw))
 
-    def references(self, chi: np.ndarray, goal: Goal) -> References:
+    def references(self, chi: np.ndarray, goal: Goal, first: bool = False) -> References:
         """The mean-contact-point target a bounded step ahead towards the goal; CoM velocity; yaw.
 
         As the authors did, the target of the contact-point centroid (57) moves towards the
@@ -111,13 +114,19 @@ class RecedingHorizonPlanner:
         direction = d / dist if dist > 1e-9 else np.zeros(2)
         target = c + direction * min(tgt.target_step, dist)
         speed = tgt.com_speed * min(1.0, dist / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
-        travel_yaw = math.atan2(direction[1], direction[0]) if dist > 1e-3 else goal.yaw
         # the yaw targets move towards the goal yaw progressively too: asked at once, a 0.5 rad
         # turn (chest frame (62) and feet (61)) made every warm solve fail (Error_In_Step_Computation)
         now = self.feet_yaw(chi)
         turn = wrap_angle(goal.yaw - now)
         yaw = now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(quat_from_yaw(yaw))
+        # (58)'s axes: along the direction to the goal, or along the feet's heading, where a walk to the
+        # side sways its CoM across the heading as a forward walk does
+        # (the first plan's are the direction of travel's, as the shipped first plans were solved)
+        if tgt.com_velocity_axes == "heading" and not first:
+            travel_yaw = yaw
+        else:
+            travel_yaw = math.atan2(direction[1], direction[0]) if dist > 1e-3 else goal.yaw
         # near the goal the feet are asked to land and share the load (the settle costs fade in): a foot hovering
         # over the goal costs (57) no more than one standing there (measured: TALOS 2 cm from its goal
         # held a foot up; the side walk hovered its right foot for 6 s)
@@ -267,7 +276,7 @@ class RecedingHorizonPlanner:
         then (``solver.recovery``) by the cold start's continuation from it; after those the
         plan is reported failed and the next cycle tries again from the last converged plan.
         """
-        refs = self.references(chi, goal)
+        refs = self.references(chi, goal, first=self.previous is None)
         advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
         if self.previous is not None:
             # a plan used up (a cycle slower than the horizon, in real time) leaves the robot holding its
@@ -324,7 +333,7 @@ class RecedingHorizonPlanner:
 
     # ------------------------------------------------------------------ independent checks
     def check(self, sol: Solution) -> PlanCheck:
-        """Numeric Pinocchio and residuals at every knot of a plan."""
+        """Numeric Pinocchio and residuals at every knot of a plan; the slip and h n^T f between knots too."""
         P, X, U, robot = self.problem, self.problem.X, self.problem.U, self.robot
         com_err = point_err = 0.0
         mu = self.settings.contact.friction_coefficient
@@ -336,22 +345,40 @@ class RecedingHorizonPlanner:
             point_err = max(point_err, float(np.abs(P.points(chi).T - robot.contact_positions(q)).max()))
             f = X.get_np(chi, "f")
             friction = max(friction, float(np.max(np.hypot(f[0], f[1]) - mu * f[2])))
-        comp = slip = 0.0
-        # h n^T f at the knots after the first (the measured one)
+        comp = 0.0
         points = P.points(sol.X)
         velocities = P.point_velocities(sol.X, sol.U)
-        product = max(float(np.max(points[k][2] * X.get_np(chi, "f")[2])) for k, chi in enumerate(sol.X) if k)
         contact = self.settings.contact
-        loaded_force = point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
         for k in range(P.N):
-            chi, u = sol.X[k], sol.U[k]
-            p, f = points[k], X.get_np(chi, "f")
-            p1, f1 = points[k + 1], X.get_np(sol.X[k + 1], "f")
-            p_dot = velocities[k]
-            loaded = f[2] > loaded_force
-            if loaded.any():
-                slip = max(slip, float(np.hypot(p_dot[0, loaded], p_dot[1, loaded]).max()))
+            p, f, p1, f1 = points[k], X.get_np(sol.X[k], "f"), points[k + 1], X.get_np(sol.X[k + 1], "f")
             r = interval_normal_residual(contact.normal, contact.dcc_discretization, self.prm, P.dt, p[2], f[2],
-                                         p_dot[2], U.get_np(u, "u_f")[2], p1[2], f1[2])
+                                         velocities[k][2], U.get_np(sol.U[k], "u_f")[2], p1[2], f1[2])
             comp = max(comp, float(r.max()))
+        slip, product = self.between_knots(sol.X)
         return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0))
+
+    def between_knots(self, states: np.ndarray, substeps: int = CHECK_SUBSTEPS) -> tuple[float, float]:
+        """(largest planar speed of a loaded contact point, largest h n^T f) along a plan's states,
+        at the knots and between them.
+
+        Between two knots the plan's state is the forward-Euler line from one to the other (37);
+        the points follow from it by the kinematics (44), so a point can rise, or slide, between
+        two knots that look right, and a force grows or falls linearly (42) while it does. Each
+        interval is sampled at `substeps` + 1 instants. A point is loaded on a piece between two
+        samples where it carries more than its share of contact_state's load at either end; its
+        speed there is its displacement over the piece. h n^T f (8) is read at every sample after
+        the initial state, the measured one."""
+        P, X = self.problem, self.problem.X
+        states = np.asarray(states, float)
+        sigma = np.arange(substeps) / substeps
+        lines = states[:-1, None, :] + sigma[None, :, None] * np.diff(states, axis=0)[:, None, :]
+        samples = np.concatenate([lines.reshape(-1, P.nx), states[-1:]])
+        rho = X.get_np(samples, "rho")
+        samples[:, X.slices["rho"]] = rho / np.linalg.norm(rho, axis=-1, keepdims=True)
+        points = P.points(samples)                                   # (S, 3, n_c)
+        normal = X.get_np(samples, "f")[:, 2, :]                     # (S, n_c), flat ground: n = e3
+        product = float(np.max(points[1:, 2, :] * normal[1:])) if len(samples) > 1 else 0.0
+        speed = np.hypot(*(np.diff(points[:, :2, :], axis=0) / (P.dt / substeps)).transpose(1, 0, 2))
+        loaded = np.maximum(normal[:-1], normal[1:]) > point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
+        slip = float(speed[loaded].max()) if loaded.any() else 0.0
+        return slip, product

@@ -226,6 +226,9 @@ class TargetSettings:
                             lo=0.0, hi=3.2)
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
+    com_velocity_axes: str = param("travel", "W_v's axes (eq. 58): along and across the direction to the goal "
+                                             "(travel) or the feet's yaw target (heading)",
+                                   choices=("travel", "heading"))
 
 
 @dataclass(frozen=True)
