@@ -54,7 +54,11 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
     travel = np.arctan2(goal.y - c[1], goal.x - c[0])
     assert refs.travel_yaw == pytest.approx(travel if axes == "travel" else refs.foot_yaw, abs=1e-12)
     assert refs.foot_yaw == pytest.approx(settings.targets.yaw_step, abs=1e-6)
-    assert planner.references(chi, goal, first=True).travel_yaw == pytest.approx(travel, abs=1e-12)
+    first = planner.references(chi, goal, first=True)
+    assert first.travel_yaw == pytest.approx(travel, abs=1e-12)
+    # the first plan keeps the feet's yaw, and the chest frame's at standing
+    assert first.foot_yaw == planner.feet_yaw(chi)
+    assert np.allclose(first.frame_rotation, planner._frame_standing, atol=1e-9)
     # the desired velocity points at the goal whatever the axes it is weighted in
     v = refs.com_velocity
     assert np.arctan2(v[1], v[0]) == pytest.approx(travel, abs=1e-12)

@@ -106,6 +106,10 @@ class RecedingHorizonPlanner:
         centroid. The desired CoM velocity (58) points at the goal and fades within
         ``slow_down_distance``; the feet (61) and the orientation frame (62) turn towards the
         goal yaw, their target at most ``targets.yaw_step`` ahead of the feet's yaw.
+
+        The ``first`` plan keeps the feet's present yaw, and (58)'s axes along the direction of
+        travel, as the shipped first plans were solved: the turn starts with the warm cycles
+        (measured: a cold start asked to turn 0.2 rad failed in every attempt of the ladder).
         """
         tgt = self.settings.targets
         c = self.centroid(chi)
@@ -118,11 +122,10 @@ class RecedingHorizonPlanner:
         # turn (chest frame (62) and feet (61)) made every warm solve fail (Error_In_Step_Computation)
         now = self.feet_yaw(chi)
         turn = wrap_angle(goal.yaw - now)
-        yaw = now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
+        yaw = now if first else now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(quat_from_yaw(yaw))
         # (58)'s axes: along the direction to the goal, or along the feet's heading, where a walk to the
         # side sways its CoM across the heading as a forward walk does
-        # (the first plan's are the direction of travel's, as the shipped first plans were solved)
         if tgt.com_velocity_axes == "heading" and not first:
             travel_yaw = yaw
         else:
@@ -285,11 +288,6 @@ class RecedingHorizonPlanner:
             self._since = min(self._since + advance, self.problem.N)
         attempts = []
         if self.previous is None:
-            # the first plan keeps the current heading; the turn starts with the warm cycles
-            # (measured: a cold start asked to turn 0.2 rad failed in every attempt of the ladder)
-            now = self.feet_yaw(chi)
-            Rz = rotation_from_quat(quat_from_yaw(now))
-            refs.foot_yaw, refs.frame_rotation = now, Rz @ self._frame_standing
             sol = self._from_library(chi, refs, attempts)
             if sol is None or (not sol.success and sol.status not in STOPPED):
                 sol = _after(sol, self._cold_start(chi, refs, attempts))
