@@ -39,7 +39,7 @@ dcc_planner:
       # contact points: 'kinematic', the joints' forward kinematics (44), planar condition per foot; 'states', tied by (44) (kinematic | states)
       points: kinematic
       # how DCC (14) holds between knots: rate, difference, both_ends or invariant (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
-      dcc_discretization: rate
+      dcc_discretization: invariant
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3
       # DCC Baumgarte gain K_bs (eq. 14) [1/s]

@@ -15,6 +15,8 @@ import pytest
 from dcc_planner_ros.core.complementarity import STATE_AT_INTERVAL_END
 from dcc_planner_ros.core.ocp import DCCProblem, References, Solution
 from dcc_planner_ros.core.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.contact_state import point_load_threshold
+from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary
 from dcc_planner_ros.core.planner_state import standing_state
 
 LIFT = 0.01      # m, over one interval
@@ -183,12 +185,32 @@ def test_the_plan_check_reads_between_knots(icub, icub_settings, icub_symbolic):
     hop = np.array([chi, with_point(LIFT, 0.0, 0.0), chi])
     at_knots = max(float(np.max(P.points(x)[2] * X.get_np(x, "f")[2])) for x in hop[1:])
     assert at_knots < 1e-12
-    slip, product = planner.between_knots(hop)
+    slip, product, sway = planner.between_knots(hop)
     assert product == pytest.approx(0.25 * LIFT * f_load, rel=1e-9)      # h = LIFT/2, n^T f = f_load/2
+    assert sway == pytest.approx(0.0, abs=1e-12)     # points that are states are on their line (38)
     # landing 5 mm up and 1 cm behind, unloaded, onto a knot where it carries 30 N: the last quarter
     # of the interval carries 22.5 N while it moves at 0.1 m/s
     landing = np.array([with_point(0.005, -0.01, 0.0), with_point(0.0, 0.0, 30.0), with_point(0.0, 0.0, 30.0)])
-    slip, _ = planner.between_knots(landing)
+    slip, _, _ = planner.between_knots(landing)
     assert slip == pytest.approx(0.01 / P.dt, rel=1e-9)
     # at rest every point stays put and on the ground
-    assert planner.between_knots(np.array([chi, chi, chi])) == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert planner.between_knots(np.array([chi, chi, chi])) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+
+
+def test_points_from_the_joints_are_read_on_their_lines_and_the_sway_apart(icub_problem):
+    """With contact points from the joints (44), the check reads each point between two knots on the
+    line between its places at the knots (38), as the contact-point references give it; how far the
+    forward kinematics of the joints' own Euler line (43) takes a loaded point from that line is the
+    sway, reported apart. On a shipped first plan: the slip is the loaded points' displacement between
+    knots, and the sway under a millimetre but not zero."""
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    entry = next(e for e in PlanLibrary(P, PLANS_DIR).entries if e.name == "left")
+    X, _ = P.unpack(entry.w)
+    slip, product, sway = planner.between_knots(X)
+    points, f_z = P.points(X), P.X.get_np(X, "f")[:, 2, :]
+    loaded = np.maximum(f_z[:-1], f_z[1:]) > point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
+    speed = np.linalg.norm(np.diff(points[:, :2, :], axis=0), axis=1) / P.dt
+    assert loaded.any() and slip == pytest.approx(float(speed[loaded].max()), rel=1e-9, abs=1e-12)
+    assert product >= float(np.max(points[1:, 2, :] * f_z[1:])) - 1e-12
+    assert 1e-6 < sway < 1e-3

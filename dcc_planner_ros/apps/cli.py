@@ -218,7 +218,8 @@ def cmd_plans(args) -> int:
     if unknown:
         print(f"dcc-planner plans: unknown direction {unknown[0]!r} (one of {', '.join(DIRECTIONS)})", file=sys.stderr)
         return 2
-    records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR)
+    records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR,
+                                 guesses=Path(args.guesses) if args.guesses else None)
     if args.json:
         Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
     return 0 if any(r["kept"] for r in records) else 1
@@ -296,6 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="only this direction (repeatable): ahead, ahead-left, left, back-left, back, "
                          "back-right, right, ahead-right (default: all)")
     pl.add_argument("--out", help="folder to write to (default: the package's config/plans)")
+    pl.add_argument("--from", dest="guesses", metavar="FOLDER",
+                    help="solve each direction from its entry in FOLDER (after a change of the NLP) "
+                         "instead of the cold start")
     pl.add_argument("--json", metavar="FILE", help="write one record per direction as JSON to FILE")
     pl.set_defaults(func=cmd_plans)
 

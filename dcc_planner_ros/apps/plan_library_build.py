@@ -1,5 +1,10 @@
 """``dcc-planner plans``: the shipped first plans (plan_library) solved by the cold start, one per direction.
 
+With ``--from FOLDER`` each entry is solved instead from the same direction's entry in FOLDER (its
+primal, and its multipliers where the constraints have the same size): after a change of the NLP
+the old plans are a better start than the cold start's guesses, which do not converge for every
+direction within the solver's limits.
+
 Each entry is the cold start from the robot standing at the origin towards a goal
 ``plan_library.GOAL_DISTANCES`` away in its direction (the next distance if one fails), kept only if Ipopt converged and the plan
 passes the walk's checks at every knot (complementarity, CoM from the joints, friction).
@@ -11,7 +16,9 @@ import math
 import time
 from pathlib import Path
 
-from ..core.ocp import DCCProblem
+import numpy as np
+
+from ..core.ocp import DCCProblem, Solution
 from ..core.plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
 from ..core.planner_state import standing_state
 from ..core.receding_horizon import Goal, RecedingHorizonPlanner
@@ -24,9 +31,10 @@ MAX_COM_ERROR = 1e-4
 
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,
-                       progress=print) -> list[dict]:
+                       progress=print, guesses: Path | None = None) -> list[dict]:
     """Solve and write one entry per direction name (default: all of plan_library.DIRECTIONS) to
-    ``folder/<robot>-<direction>.npz``; returns one record per direction."""
+    ``folder/<robot>-<direction>.npz``, each by the cold start or from the same direction's entry in
+    `guesses`; returns one record per direction."""
     settings = settings.replace(**{"solver.plan_library": ""})     # each one a cold start
     problem = DCCProblem(RobotModel(settings.robot), settings)
     fingerprint = problem_fingerprint(problem)
@@ -43,7 +51,8 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
             # differs from the one towards (1, 0)
             x, y = (round(distance * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
-            sol = planner.plan(chi, Goal(x, y, 0.0))
+            sol = planner.plan(chi, Goal(x, y, 0.0)) if guesses is None else \
+                _from_entry(planner, chi, Goal(x, y, 0.0), guesses / f"{settings.robot.name}-{name}.npz")
             check = planner.check(sol) if sol.success else None
             ok = check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
                 and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
@@ -64,3 +73,21 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                                                   (f" (checks {check})" if check is not None else "")))
         records.append(record)
     return records
+
+
+def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path) -> Solution:
+    """The first plan towards `goal` solved from the entry at `path` (any problem's with the same
+    variables), without the cycle's CPU budget."""
+    P = planner.problem
+    refs = planner.references(chi, goal, first=True)
+    entry = Entry.load(path) if path.exists() else None
+    if entry is None or entry.w.shape != (P.n_w,):
+        sol = Solution.unsolved(P.pack(*[np.repeat(chi[None], P.N + 1, axis=0), np.zeros((P.N, P.nu))]),
+                                None, None, None, None, f"no entry {path.name} with these variables")
+        sol.extra["references"] = refs
+        return sol
+    lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape else np.zeros(P.lbg.shape)
+    X, U = P.unpack(entry.w)
+    sol = P.solve(chi, refs, guess=Solution.unsolved(entry.w, X, U, lam_g, entry.lam_x, f"entry {path.name}"))
+    sol.extra["references"] = refs
+    return sol

@@ -44,7 +44,7 @@ FLAT = Terrain()
 # (NormalCondition.reads_interval_end; STATE_AT_INTERVAL_END below, by name)
 
 # How DCC (14) is imposed on an interval of the discretized problem (settings.contact.dcc_discretization).
-# "rate" (the default) bounds zeta = d/dt(h n^T f) at the interval's start, under the interval's
+# "rate" bounds zeta = d/dt(h n^T f) at the interval's start, under the interval's
 # control, as (14) reads. Under forward Euler the product at the next knot is
 # phi_k+1 = phi_k + dt zeta + dt^2 h' (n^T f)', and the cross term is not bounded: in a walk's turn a
 # converged plan had a point 0.5 mm up with 0 N at one knot, 50.6 mm up with 9.9 N at the next
@@ -57,9 +57,10 @@ FLAT = Terrain()
 # classical relaxation (9) over two knots, no longer a bound on a rate. The same bound written on the
 # Euler step of the start state (equal at a feasible point) was a worse NLP: TALOS stood for 10 s.
 # "both_ends" imposes (14) at the interval's end too, at x_k+1 under the interval's control: still a
-# bound on rates. Neither walks every scenario the default does (README, "DCC between knots").
-# "invariant" is "rate" with h n^T f <= eps / K_bs at every knot, DCC's invariant set (ocp; "rate" and
-# "both_ends" ask it at the horizon's last knot only).
+# bound on rates. Neither walked every scenario (docs/design.md, "DCC between knots").
+# "invariant" (the default) is "rate" with h n^T f <= eps / K_bs at every knot, DCC's invariant set
+# (ocp; "rate" and "both_ends" ask it at the horizon's last knot only): the hop above is then out of
+# bounds, and at the knots' ends of each interval the product is at most eps / K_bs.
 DCC_DISCRETIZATIONS: tuple[str, ...] = ("rate", "difference", "both_ends", "invariant")
 
 

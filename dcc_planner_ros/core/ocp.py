@@ -199,8 +199,9 @@ class DCCProblem:
         self.n = robot.n_joints
         self.prm = ComplementarityParameters.from_settings(settings.contact)
         self.normal_kind, self.planar_kind = settings.contact.normal, settings.contact.planar
-        # DCC (14) on its rate at each interval's start (the default), on the product's finite
-        # difference between knots, or on its rate at both ends (complementarity.DCC_DISCRETIZATIONS)
+        # DCC (14) on its rate at each interval's start, with its invariant set at every knot (the
+        # default) or at the last only, on the product's finite difference between knots, or on its
+        # rate at both ends (complementarity.DCC_DISCRETIZATIONS)
         self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
         self.dcc_both_ends = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "both_ends"
         self.dcc_invariant = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "invariant"

@@ -51,7 +51,8 @@ def check_values(check: PlanCheck) -> dict:
             "max_contact_point_error": check.max_contact_point_error,
             "max_friction_violation": check.max_friction_violation,
             "max_loaded_slip_speed_m_s": check.max_loaded_slip_speed,
-            "max_contact_product_N_m": check.max_contact_product}
+            "max_contact_product_N_m": check.max_contact_product,
+            "max_loaded_sway_m": check.max_loaded_sway}
 
 
 class PlanningCore:

@@ -55,6 +55,7 @@ class PlanCheck:
     max_friction_violation: float
     max_loaded_slip_speed: float     # planar speed of a loaded contact point (contact_state), at and between knots [m/s]
     max_contact_product: float       # h n^T f (eq. 8) after the initial (measured) state, at and between knots [N m]
+    max_loaded_sway: float = 0.0     # a loaded point's forward kinematics off its line between knots [m]
 
 
 def _after(spent: Solution | None, sol: Solution) -> Solution:
@@ -352,31 +353,44 @@ class RecedingHorizonPlanner:
             r = interval_normal_residual(contact.normal, contact.dcc_discretization, self.prm, P.dt, p[2], f[2],
                                          velocities[k][2], U.get_np(sol.U[k], "u_f")[2], p1[2], f1[2])
             comp = max(comp, float(r.max()))
-        slip, product = self.between_knots(sol.X)
-        return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0))
+        slip, product, sway = self.between_knots(sol.X)
+        return PlanCheck(comp, com_err, point_err, max(friction, 0.0), slip, max(product, 0.0), sway)
 
-    def between_knots(self, states: np.ndarray, substeps: int = CHECK_SUBSTEPS) -> tuple[float, float]:
-        """(largest planar speed of a loaded contact point, largest h n^T f) along a plan's states,
-        at the knots and between them.
+    def between_knots(self, states: np.ndarray, substeps: int = CHECK_SUBSTEPS) -> tuple[float, float, float]:
+        """(largest planar speed of a loaded contact point, largest h n^T f, largest sway of a loaded
+        point) along a plan's states, at the knots and between them.
 
-        Between two knots the plan's state is the forward-Euler line from one to the other (37);
-        the points follow from it by the kinematics (44), so a point can rise, or slide, between
-        two knots that look right, and a force grows or falls linearly (42) while it does. Each
-        interval is sampled at `substeps` + 1 instants. A point is loaded on a piece between two
-        samples where it carries more than its share of contact_state's load at either end; its
-        speed there is its displacement over the piece. h n^T f (8) is read at every sample after
-        the initial state, the measured one."""
+        Between two knots the plan is the forward-Euler line of every state from one knot to the
+        next (37), the contact points' too (38): the report's points are states, tied to the joints
+        by (44) at the knots, and the controller tracks them as the contact-point references. So a
+        point may rise while it carries force, or slide while its force grows, between two knots that
+        each look right. Each interval is sampled at `substeps` + 1 instants. A point is loaded on a
+        piece between two samples where it carries more than its share of contact_state's load at
+        either end; its speed there is its displacement over the piece. h n^T f (8) is read at every
+        sample after the initial state, the measured one.
+
+        The sway is how far the forward kinematics of the joints' own Euler line (43) takes a loaded
+        point from that line of points, at most: the joints' velocity references followed open loop
+        move a foot that is at one place at both knots by O(dt^2 |q'|^2) between them
+        (docs/design.md, "The plan check between knots")."""
         P, X = self.problem, self.problem.X
         states = np.asarray(states, float)
         sigma = np.arange(substeps) / substeps
-        lines = states[:-1, None, :] + sigma[None, :, None] * np.diff(states, axis=0)[:, None, :]
-        samples = np.concatenate([lines.reshape(-1, P.nx), states[-1:]])
+
+        def on_lines(values):       # (K+1, ...) at the knots -> (S, ...) at the samples
+            lines = values[:-1, None] + sigma.reshape((1, -1) + (1,) * (values.ndim - 1)) * np.diff(values, axis=0)[:, None]
+            return np.concatenate([lines.reshape((-1,) + values.shape[1:]), values[-1:]])
+
+        samples = on_lines(states)
         rho = X.get_np(samples, "rho")
         samples[:, X.slices["rho"]] = rho / np.linalg.norm(rho, axis=-1, keepdims=True)
-        points = P.points(samples)                                   # (S, 3, n_c)
+        points = on_lines(P.points(states))                          # (S, 3, n_c), (38)
         normal = X.get_np(samples, "f")[:, 2, :]                     # (S, n_c), flat ground: n = e3
         product = float(np.max(points[1:, 2, :] * normal[1:])) if len(samples) > 1 else 0.0
         speed = np.hypot(*(np.diff(points[:, :2, :], axis=0) / (P.dt / substeps)).transpose(1, 0, 2))
-        loaded = np.maximum(normal[:-1], normal[1:]) > point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
+        threshold = point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
+        loaded = np.maximum(normal[:-1], normal[1:]) > threshold
         slip = float(speed[loaded].max()) if loaded.any() else 0.0
-        return slip, product
+        sway = np.linalg.norm(P.points(samples) - points, axis=1)   # (S, n_c)
+        sway = float(sway[normal > threshold].max()) if np.any(normal > threshold) else 0.0
+        return slip, product, sway

@@ -134,7 +134,7 @@ class ContactSettings:
     points: str = param("kinematic", "contact points: 'kinematic', the joints' forward kinematics (44), "
                                      "planar condition per foot; 'states', tied by (44)",
                         choices=("kinematic", "states"))
-    dcc_discretization: str = param("rate", "how DCC (14) holds between knots: rate, difference, both_ends "
+    dcc_discretization: str = param("invariant", "how DCC (14) holds between knots: rate, difference, both_ends "
                                             "or invariant (complementarity.DCC_DISCRETIZATIONS)",
                                     choices=("rate", "difference", "both_ends", "invariant"))
     friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
