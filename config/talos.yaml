@@ -115,6 +115,8 @@ dcc_planner:
       com_speed: 0.15
       # distance to the goal within which ground_contact and support_centre fade in [m]
       settle_distance: 0.3
+      # yaw error to the goal within which they fade in too (a turn in place steps) [rad]
+      settle_yaw: 0.5
       # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]

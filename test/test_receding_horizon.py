@@ -64,6 +64,22 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
     assert np.arctan2(v[1], v[0]) == pytest.approx(travel, abs=1e-12)
 
 
+def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
+    """ground_contact and support_centre (the reference 'settle') fade in within settle_distance of
+    the goal and within settle_yaw of its yaw, both: a turn in place, at its goal's position from
+    the start, is not asked to stand."""
+    planner = RecedingHorizonPlanner(problem)
+    tgt = problem.settings.targets
+    chi = standing_state(problem)
+    c = planner.centroid(chi)
+    yaw = planner.feet_yaw(chi)
+    assert planner.references(chi, Goal(c[0], c[1], yaw)).settle == pytest.approx(1.0)
+    assert planner.references(chi, Goal(c[0], c[1], yaw + 1.57)).settle == 0.0
+    assert planner.references(chi, Goal(c[0] + 1.0, c[1], yaw)).settle == 0.0
+    half = planner.references(chi, Goal(c[0] + tgt.settle_distance / 4, c[1], yaw + tgt.settle_yaw / 2))
+    assert half.settle == pytest.approx(0.5, abs=1e-9)
+
+
 def test_goal_errors_at_the_standing_start(problem):
     planner = RecedingHorizonPlanner(problem)
     chi = standing_state(problem)

@@ -133,8 +133,11 @@ class RecedingHorizonPlanner:
             travel_yaw = math.atan2(direction[1], direction[0]) if dist > 1e-3 else goal.yaw
         # near the goal the feet are asked to land and share the load (the settle costs fade in): a foot hovering
         # over the goal costs (57) no more than one standing there (measured: TALOS 2 cm from its goal
-        # held a foot up; the side walk hovered its right foot for 6 s)
-        settle = max(0.0, 1.0 - dist / tgt.settle_distance) if tgt.settle_distance > 0 else 1.0
+        # held a foot up; the side walk hovered its right foot for 6 s). Near its yaw too: a turn in
+        # place is at its goal's position all along, and its feet turn only by stepping
+        near = max(dist / tgt.settle_distance if tgt.settle_distance > 0 else 0.0,
+                   abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0)
+        settle = max(0.0, 1.0 - near)
         return References(centroid_target=target, foot_yaw=yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle)
@@ -180,7 +183,7 @@ class RecedingHorizonPlanner:
         sol.iterations += spent_it
         return sol
 
-    def _cold_start(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
+    def _cold_start(self, chi: np.ndarray, refs: References, attempts: list, near: bool = False) -> Solution:
         """The first solve: the continuation from the first guess; if it fails, a longer continuation
         (x10 first), then the mirrored guess (the other foot unloaded), then the continuation of
         ``solver.cold_start_last_relaxations``. Measured: with some references (a desired CoM speed
@@ -195,6 +198,11 @@ class RecedingHorizonPlanner:
                  (mode, self.settings.solver.cold_start_last_relaxations)]
         if self.settings.solver.cold_start_normal != self.settings.contact.normal:
             tries.insert(0, ("seed", None))
+        if near:
+            # a goal within the settle distance (a turn in place): nothing to step towards yet, so
+            # first the standing guess (measured: from it the first plan of a turn in place by 1.57 rad
+            # converged in 22 iterations, where the unloaded-foot guess ended in restoration failure)
+            tries.insert(0, ("standing", None))
         spent_s, spent_it = 0.0, 0
         for guess_mode, relaxations in tries:
             if guess_mode == "seed":
@@ -291,7 +299,8 @@ class RecedingHorizonPlanner:
         if self.previous is None:
             sol = self._from_library(chi, refs, attempts)
             if sol is None or (not sol.success and sol.status not in STOPPED):
-                sol = _after(sol, self._cold_start(chi, refs, attempts))
+                near = self.goal_errors(chi, goal)[0] < self.settings.targets.settle_distance
+                sol = _after(sol, self._cold_start(chi, refs, attempts, near))
         else:
             # the warm solve, its retries and the recovery share one budget of the planning thread's CPU
             # time, so that a cycle ends (with the previous plan or the standing reference if it failed)

@@ -218,6 +218,8 @@ class TargetSettings:
                                    "asked 0.05-0.07", unit="m/s", lo=0.0, hi=2.0)
     settle_distance: float = param(0.3, "distance to the goal within which ground_contact and "
                                         "support_centre fade in", unit="m", lo=0.0, hi=10.0)
+    settle_yaw: float = param(0.5, "yaw error to the goal within which they fade in too (a turn in place "
+                                   "steps)", unit="rad", lo=0.0, hi=3.2)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
                                     "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
