@@ -1,5 +1,6 @@
-"""The layers in the folders: the planning core (dcc_planner_ros/core) imports no ROS package at all (no
-rclpy, no message or interface package), and the applications that run without ROS (dcc_planner_ros/apps:
+"""The layers in the folders: the planning core (dcc_planner_ros/core) and the physics simulation with its
+whole-body controller (dcc_planner_ros/sim) import no ROS package at all (no rclpy, no message or
+interface package), and the applications that run without ROS (dcc_planner_ros/apps:
 walk, bench, replay, the toy) never import rclpy; only the adapters (dcc_planner_ros/ros) and the
 command line's node and demo subcommands speak DDS."""
 
@@ -18,6 +19,7 @@ def _modules(layer: str) -> list[str]:
 
 
 CORE = _modules("core")
+SIM = _modules("sim")
 NO_RCLPY = [m for m in _modules("apps") if m not in ("apps.cli", "apps.demo")] + ["ros.mcap_log", "ros.node_topics"]
 ROS = "('rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'builtin_interfaces', 'rcl_interfaces')"
 
@@ -33,12 +35,17 @@ def _imports_ros(modules: list[str], extra: str = "", only_rclpy: bool = False) 
 
 
 def test_the_package_is_its_layers():
-    assert {m.name for m in pkgutil.iter_modules([str(PACKAGE)])} == {"core", "ros", "apps"}
+    assert {m.name for m in pkgutil.iter_modules([str(PACKAGE)])} == {"core", "ros", "apps", "sim"}
     assert {"core.ocp", "core.receding_horizon", "core.planning_core", "core.plan_data"} <= set(CORE)
 
 
 def test_the_core_imports_no_ros_package():
     assert _imports_ros(CORE) == ""
+
+
+def test_the_simulation_imports_no_ros_package():
+    assert {"sim.physics_model", "sim.whole_body_qp"} <= set(SIM)
+    assert _imports_ros(SIM) == ""
 
 
 def test_the_check_sees_a_message_package_imported_by_a_core_module():
