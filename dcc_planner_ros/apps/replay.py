@@ -5,7 +5,10 @@ and MCAP or sqlite3 storage) with rosbags, converts its messages with the same
 msg_conversion functions as the node, and drives the same PlanningCore. It
 plans once per ``walk.advance_knots * horizon.dt`` of the bag's time, from the
 newest valid state at that time, so the same bag gives the same plans every
-time (Ipopt is deterministic). Inputs (as recorded) and outputs go to OUT.mcap.
+time (Ipopt is deterministic). Its solves have no CPU-time budget (``solver.warm_max_cpu_time``,
+``solver.max_cpu_time``): a time limit would make a solve that ends near it depend on the machine
+and its load (measured: a replay's second plan took 25 s of a 30 s budget, and once gave another
+plan); Ipopt's iteration limits bound them. Inputs (as recorded) and outputs go to OUT.mcap.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from pathlib import Path
 from ..core.settings import Settings
 
 STATE_TOPICS = ("joint_states", "odom", "goal_pose")
+UNBOUNDED_CPU_TIME = 1e5    # [s], the largest the settings admit: no time limit on a replay's solves
 
 
 def _rclpy_message(rosbags_msg, cls):
@@ -56,6 +60,8 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
     remap = remap or {}
     recorded = {t: remap.get(t, t) for t in STATE_TOPICS}
     classes = {"joint_states": JointState, "odom": Odometry, "goal_pose": PoseStamped}
+    settings = settings.replace(**{"solver.warm_max_cpu_time": UNBOUNDED_CPU_TIME,
+                                   "solver.max_cpu_time": UNBOUNDED_CPU_TIME})
     core = PlanningCore(settings)
     period_ns = int(round(settings.walk.advance_knots * settings.horizon.dt * 1e9))
     log = McapLog(out)
