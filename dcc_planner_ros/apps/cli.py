@@ -85,6 +85,25 @@ def cmd_toy(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_sim(args) -> int:
+    from ..core.receding_horizon import Goal
+    from ..core.settings import load_robot_settings
+    from .sim import run
+
+    settings = load_robot_settings(args.robot, args.params)
+    cycles = args.max_cycles or settings.walk.max_cycles
+    print(f"sim: {settings.robot.name}, goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); "
+          "building the problem ...", flush=True)
+    summary = run(settings, Goal(*args.goal), Path(args.out), cycles, progress=lambda line: print(line, flush=True))
+    fell = f"fell at {summary['fell_at_s']:.2f} s" if summary["fell"] else "did not fall"
+    print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m "
+          f"after {summary['sim_time_s']:.1f} s; {fell}; normal force RMS error "
+          f"{summary['normal_force_rms_error_of_weight']['left']:.1%} / {summary['normal_force_rms_error_of_weight']['right']:.1%}"
+          f" of the weight; stance slip {summary['max_stance_slip_m'] * 1000:.1f} mm")
+    print(f"wrote {Path(args.out) / 'summary.json'} and {Path(args.out) / 'sim.png'}")
+    return 0 if summary["reached"] and not summary["fell"] else 1
+
+
 def cmd_walk(args) -> int:
     from ..core.receding_horizon import Goal
     from ..core.settings import load_robot_settings
@@ -270,6 +289,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the cycle of --from-log to start from, counted from 0 (default: its last)")
     w.add_argument("--out", required=True, help="output folder for summary.json and walk.png")
     w.set_defaults(func=cmd_walk)
+
+    sm = sub.add_parser("sim", help="the plans tracked in MuJoCo by the whole-body QP controller, without ROS",
+                        description="The planner, the inner whole-body QP controller and the robot in MuJoCo in "
+                                    "one loop from standing to a goal; the simulation waits for each plan.")
+    sm.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
+                    help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
+    sm.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    sm.add_argument("--params", help="params file instead of config/<robot>.yaml")
+    sm.add_argument("--max-cycles", type=int, help="planning cycles before stopping (default: walk.max_cycles)")
+    sm.add_argument("--out", required=True, help="output folder for summary.json and sim.png")
+    sm.set_defaults(func=cmd_sim)
 
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation), "
