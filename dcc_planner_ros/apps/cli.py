@@ -244,6 +244,13 @@ def cmd_plans(args) -> int:
     return 0 if any(r["kept"] for r in records) else 1
 
 
+def _goal_and_robot(parser: argparse.ArgumentParser) -> None:
+    """The goal and robot arguments of the closed loops (walk, sim)."""
+    parser.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
+                        help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
+    parser.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="dcc-planner", description=(
         "Receding-horizon footstep and whole-body planning for humanoids with Dynamic "
@@ -274,9 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("walk", help="closed-loop receding-horizon walk without ROS",
                        description="The planner and a kinematic robot that follows its references, "
                                    "from a standing start, or from a state of an earlier walk's log, to a goal.")
-    w.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
-                   help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
-    w.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    _goal_and_robot(w)
     w.add_argument("--complementarity", choices=NORMAL_KINDS,
                    help="normal complementarity variant (default: the params file's)")
     w.add_argument("--planar", choices=PLANAR_KINDS, help="planar complementarity variant")
@@ -293,9 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("sim", help="the plans tracked in MuJoCo by the whole-body QP controller, without ROS",
                         description="The planner, the inner whole-body QP controller and the robot in MuJoCo in "
                                     "one loop from standing to a goal; the simulation waits for each plan.")
-    sm.add_argument("--goal", nargs=3, type=float, required=True, metavar=("X", "Y", "YAW"),
-                    help="goal of the mean contact point [m, m] and of the feet's yaw [rad], world frame")
-    sm.add_argument("--robot", default="icub", help="robot name (config/<robot>.yaml), default icub")
+    _goal_and_robot(sm)
     sm.add_argument("--params", help="params file instead of config/<robot>.yaml")
     sm.add_argument("--max-cycles", type=int, help="planning cycles before stopping (default: walk.max_cycles)")
     sm.add_argument("--out", required=True, help="output folder for summary.json and sim.png")
