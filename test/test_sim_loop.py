@@ -25,7 +25,8 @@ def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings):
     assert len(off) > 0.5 * len(lifted)
     for r in off:
         assert abs(sum(r.normal_simulated.values()) - weight) < 0.15 * weight
-    summary = summarize(result, robot, goal, float(sim.model.opt.timestep))
-    assert max(summary["normal_force_rms_error_of_weight"].values()) < 0.15
-    assert stance_slip(result.records) < 0.01
-    assert summary["fell"] is False and np.isfinite(summary["com_rms_error_m"])
+    summary = summarize(result, robot, goal, float(sim.model.opt.timestep), 0.2)
+    assert max(summary["tracking"]["normal_force_rms_of_weight"].values()) < 0.15
+    assert summary["stance_slip_max_m"] == stance_slip(result.records) < 0.01
+    assert summary["fell"] is False and summary["min_base_height_ratio"] > 0.8
+    assert np.isfinite(summary["tracking"]["com_rms_m"]) and summary["failed_solves"] == 0

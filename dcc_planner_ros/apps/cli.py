@@ -95,11 +95,12 @@ def cmd_sim(args) -> int:
     print(f"sim: {settings.robot.name}, goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); "
           "building the problem ...", flush=True)
     summary = run(settings, Goal(*args.goal), Path(args.out), cycles, progress=lambda line: print(line, flush=True))
-    fell = f"fell at {summary['fell_at_s']:.2f} s" if summary["fell"] else "did not fall"
+    fell = f"fell at {summary['fall_time_s']:.2f} s" if summary["fell"] else "did not fall"
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m "
           f"after {summary['sim_time_s']:.1f} s; {fell}; normal force RMS error "
-          f"{summary['normal_force_rms_error_of_weight']['left']:.1%} / {summary['normal_force_rms_error_of_weight']['right']:.1%}"
-          f" of the weight; stance slip {summary['max_stance_slip_m'] * 1000:.1f} mm")
+          f"{summary['tracking']['normal_force_rms_of_weight']['left']:.1%} / "
+          f"{summary['tracking']['normal_force_rms_of_weight']['right']:.1%} of the weight; "
+          f"stance slip {summary['stance_slip_max_m'] * 1000:.1f} mm")
     print(f"wrote {Path(args.out) / 'summary.json'} and {Path(args.out) / 'sim.png'}")
     return 0 if summary["reached"] and not summary["fell"] else 1
 

@@ -1,8 +1,8 @@
 """``dcc-planner sim --goal X Y YAW --out DIR``: the plans tracked in MuJoCo by the whole-body QP.
 
-Runs sim/closed_loop.py and writes ``summary.json`` (reached, goal error, whether and when the
-robot fell, tracking errors of joints, CoM and normal forces, stance feet's slip, how much slower
-than real time the planner was) and ``sim.png`` (footsteps and CoM from above; planned against
+Runs sim/closed_loop.py and writes ``summary.json`` (the walk's fields, and whether and when the
+robot fell, its lowest base height, tracking errors of joints, CoM and normal forces, the stance
+feet's slip; docs' interfaces) and ``sim.png`` (footsteps and CoM from above; planned against
 simulated normal force per foot; the base's height).
 """
 
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.receding_horizon import Goal
+from ..core.contact_state import LOAD_FRACTION
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 from ..sim.closed_loop import FALLEN, run_sim
@@ -33,26 +34,49 @@ def stance_slip(records) -> float:
     return worst
 
 
-def summarize(result, robot, goal: Goal, dt_control: float) -> dict:
+def touchdowns(records, threshold: float) -> list[dict]:
+    """Each simulated touchdown: a sole's normal force rising above `threshold` after being below it."""
+    out, loaded = [], {f: True for f in ("left", "right")}
+    for r in records:
+        for foot in ("left", "right"):
+            now = r.normal_simulated[foot] > threshold
+            if now and not loaded[foot]:
+                out.append({"foot": foot, "t": round(r.t, 4), "x": float(r.soles[foot][0]), "y": float(r.soles[foot][1])})
+            loaded[foot] = now
+    return out
+
+
+def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float) -> dict:
+    """summary.json (the interfaces' fields of ``sim``: the walk's, and the physics' own)."""
     recs = result.records
     weight = robot.mass * STANDARD_GRAVITY
     sim_time = recs[-1].t if recs else 0.0
-    solve = sum(c["solve_s"] for c in result.cycles)
-    force_rms = {f: float(np.sqrt(np.mean([(r.normal_simulated[f] - r.normal_planned[f]) ** 2 for r in recs]))) / weight
+    solves = np.array([c["solve_s"] for c in result.cycles]) if result.cycles else np.zeros(1)
+    force_rms = {f: float(np.sqrt(np.mean([(r.normal_simulated[f] - r.normal_planned[f]) ** 2 for r in recs])))
                  for f in ("left", "right")}
     last = result.cycles[-1] if result.cycles else {}
     return {
         "robot": robot.settings.name, "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw},
         "reached": result.reached, "final_goal_error_m": last.get("distance_m"),
         "final_yaw_error_rad": last.get("yaw_error_rad"),
-        "fell": result.fell_at is not None, "fell_at_s": result.fell_at, "fallen_below_ratio": FALLEN,
-        "sim_time_s": round(sim_time, 4), "cycles": len(result.cycles), "control_period_s": dt_control,
-        "planner_slower_than_real_time": round(solve / sim_time, 2) if sim_time > 0 else None,
-        "min_base_height_ratio": min(c["base_height_ratio"] for c in result.cycles) if result.cycles else None,
-        "joints_rms_error_rad": float(np.sqrt(np.mean([r.joints_error ** 2 for r in recs]))),
-        "com_rms_error_m": float(np.sqrt(np.mean([np.sum((r.com - r.com_ref) ** 2) for r in recs]))),
-        "normal_force_rms_error_of_weight": force_rms,
-        "max_stance_slip_m": stance_slip(recs),
+        "sim_time_s": round(sim_time, 4), "cycles": len(result.cycles), "advance_s": advance_s,
+        "control_period_s": dt_control,
+        "solve_time_s": {"median": float(np.median(solves)), "p95": float(np.percentile(solves, 95)),
+                         "max": float(solves.max())},
+        "real_time_factor": float(np.median(solves)) / advance_s,
+        "iterations_median": float(np.median([c["iterations"] for c in result.cycles])) if result.cycles else 0.0,
+        "failed_solves": sum(not c["success"] for c in result.cycles),
+        "touchdowns": touchdowns(recs, LOAD_FRACTION * weight),
+        "max_complementarity_residual": max((c["max_complementarity_residual"] for c in result.cycles), default=0.0),
+        "max_com_consistency_error": max((c["max_com_consistency_error"] for c in result.cycles), default=0.0),
+        "log": None,
+        "fell": result.fell_at is not None, "fall_time_s": result.fell_at, "fallen_below_ratio": FALLEN,
+        "min_base_height_ratio": min(float(r.base[2]) for r in recs) / result.standing_height if recs else None,
+        "stance_slip_max_m": stance_slip(recs),
+        "tracking": {"joint_position_rms_rad": float(np.sqrt(np.mean([r.joints_error ** 2 for r in recs]))),
+                     "com_rms_m": float(np.sqrt(np.mean([np.sum((r.com - r.com_ref) ** 2) for r in recs]))),
+                     "normal_force_rms_N": force_rms,
+                     "normal_force_rms_of_weight": {f: v / weight for f, v in force_rms.items()}},
         "cycle_log": result.cycles,
     }
 
@@ -88,7 +112,8 @@ def plot(result, path: Path) -> None:
 def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=print) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     result, core, sim = run_sim(settings, goal, max_cycles, progress)
-    summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep))
+    summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep),
+                        settings.walk.advance_knots * settings.horizon.dt)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot(result, out / "sim.png")
     return summary

@@ -60,6 +60,7 @@ class SimResult:
     cycles: list = field(default_factory=list)        # one dict per planning cycle
     fell_at: float | None = None
     reached: bool = False
+    standing_height: float = 1.0     # the base's height standing [m]
 
 
 def reference_at(problem, robot, model, data, foot_frame_ids, X, U, k: int, sigma: float) -> WholeBodyReference:
@@ -98,7 +99,7 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> 
     ref_data = wbc.model.createData()
     steps = int(round(P.dt / sim.model.opt.timestep))
     advance = settings.walk.advance_knots
-    result = SimResult()
+    result = SimResult(standing_height=float(q0[2]))
     plan_X, t = None, 0.0
     monitor = GoalMonitor(settings.walk)
     for cycle in range(max_cycles):
@@ -132,8 +133,11 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> 
         t += advance * P.dt
         rec = result.records[-1]
         info = {"cycle": cycle, "t": round(t, 3), "status": r.solution.status, "mode": r.info["mode"],
+                "success": bool(r.info["success"]), "iterations": int(r.solution.iterations),
                 "solve_s": round(solve_wall, 3), "distance_m": round(dist, 4), "yaw_error_rad": round(yaw, 4),
-                "base_height_ratio": round(float(rec.base[2] / q0[2]), 4)}
+                "base_height_ratio": round(float(rec.base[2] / q0[2]), 4),
+                "max_complementarity_residual": r.check.max_complementarity_residual,
+                "max_com_consistency_error": r.check.max_com_consistency_error}
         result.cycles.append(info)
         progress(f"sim cycle {cycle:3d}  t {t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "
                  f"distance {dist:.3f} m  base {info['base_height_ratio'] * 100:.0f} % of standing  "
