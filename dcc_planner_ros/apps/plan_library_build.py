@@ -82,12 +82,10 @@ def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path) ->
     refs = planner.references(chi, goal, first=True)
     entry = Entry.load(path) if path.exists() else None
     if entry is None or entry.w.shape != (P.n_w,):
-        sol = Solution.unsolved(P.pack(*[np.repeat(chi[None], P.N + 1, axis=0), np.zeros((P.N, P.nu))]),
-                                None, None, None, None, f"no entry {path.name} with these variables")
-        sol.extra["references"] = refs
-        return sol
-    lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape else np.zeros(P.lbg.shape)
-    X, U = P.unpack(entry.w)
-    sol = P.solve(chi, refs, guess=Solution.unsolved(entry.w, X, U, lam_g, entry.lam_x, f"entry {path.name}"))
+        sol = Solution.unsolved(np.zeros(P.n_w), None, None, None, None, f"no entry {path.name} with these variables")
+    else:
+        lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape else np.zeros(P.lbg.shape)
+        X, U = P.unpack(entry.w)
+        sol = P.solve(chi, refs, guess=Solution.unsolved(entry.w, X, U, lam_g, entry.lam_x, f"entry {path.name}"))
     sol.extra["references"] = refs
     return sol

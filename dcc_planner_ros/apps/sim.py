@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.receding_horizon import Goal
-from ..core.contact_state import LOAD_FRACTION
+from ..core.contact_state import load_threshold, touchdowns
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 from ..sim.closed_loop import FALLEN, run_sim
@@ -27,23 +27,29 @@ def stance_slip(records) -> float:
         start = None
         for r in records:
             if r.stance[foot] and r.normal_simulated[foot] > 0.0:
-                start = r.soles[foot] if start is None else start
-                worst = max(worst, float(np.linalg.norm(r.soles[foot][:2] - start[:2])))
+                centre = r.corners[foot].mean(axis=0)
+                start = centre if start is None else start
+                worst = max(worst, float(np.linalg.norm(centre[:2] - start[:2])))
             else:
                 start = None
     return worst
 
 
-def touchdowns(records, threshold: float) -> list[dict]:
-    """Each simulated touchdown: a sole's normal force rising above `threshold` after being below it."""
-    out, loaded = [], {f: True for f in ("left", "right")}
-    for r in records:
-        for foot in ("left", "right"):
-            now = r.normal_simulated[foot] > threshold
-            if now and not loaded[foot]:
-                out.append({"foot": foot, "t": round(r.t, 4), "x": float(r.soles[foot][0]), "y": float(r.soles[foot][1])})
-            loaded[foot] = now
-    return out
+def simulated_touchdowns(records, robot, every: int) -> list[dict]:
+    """Each simulated touchdown, by contact_state.touchdowns on the sole boxes' corners and the
+    ground's normal force on each sole (shared evenly by its corners), read at every `every`-th
+    control step, the plan's knots as the walk reads them: at 1 kHz a landing foot's force and
+    height cross the thresholds several times within a few milliseconds."""
+    records = records[every - 1::every]
+    feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
+                  for foot in ("left", "right")}
+    points = np.zeros((len(records), 3, len(robot.contact_points)))
+    forces = np.zeros_like(points)
+    for k, r in enumerate(records):
+        for foot, idx in feet_index.items():
+            points[k][:, idx] = r.corners[foot].T
+            forces[k][2, idx] = r.normal_simulated[foot] / len(idx)
+    return touchdowns([r.t for r in records], points, forces, feet_index, load_threshold(robot.mass))
 
 
 def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float) -> dict:
@@ -66,7 +72,7 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float) ->
         "real_time_factor": float(np.median(solves)) / advance_s,
         "iterations_median": float(np.median([c["iterations"] for c in result.cycles])) if result.cycles else 0.0,
         "failed_solves": sum(not c["success"] for c in result.cycles),
-        "touchdowns": touchdowns(recs, LOAD_FRACTION * weight),
+        "touchdowns": simulated_touchdowns(recs, robot, result.steps_per_knot),
         "max_complementarity_residual": max((c["max_complementarity_residual"] for c in result.cycles), default=0.0),
         "max_com_consistency_error": max((c["max_com_consistency_error"] for c in result.cycles), default=0.0),
         "log": None,
@@ -92,7 +98,8 @@ def plot(result, path: Path) -> None:
     ax[0].plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="CoM planned")
     ax[0].plot(com[:, 0], com[:, 1], "k", lw=1.5, label="CoM simulated")
     for foot, colour in (("left", "tab:blue"), ("right", "tab:red")):
-        soles = np.array([r.soles[foot] for r in recs if r.stance[foot] and r.normal_simulated[foot] > 1.0])
+        soles = np.array([r.corners[foot].mean(axis=0) for r in recs
+                          if r.stance[foot] and r.normal_simulated[foot] > 1.0])
         if len(soles):
             ax[0].plot(soles[:, 0], soles[:, 1], "s", ms=4, color=colour, alpha=0.3, label=f"{foot} sole in stance")
         ax[1].plot(t, [r.normal_planned[foot] for r in recs], "--", color=colour, label=f"{foot} planned")

@@ -8,8 +8,9 @@ pass while the planner solves, so a planner slower than real time is not a fall,
 reports how much slower it was.
 
 Between two knots the references are the plan's forward-Euler line (37) of every state: joints,
-base, CoM and forces linear, joint velocities the interval's controls. A foot is in stance while
-the plan's foot is on the ground (all its points within ``STANCE_HEIGHT``), else it swings,
+base, CoM, forces and contact points linear (as the plan check reads them), joint velocities the
+interval's controls. A foot is in stance while the plan's foot is on the ground (all its points
+within ``STANCE_HEIGHT``), else it swings,
 tracked to the plan's sole placement, and carries no force.
 """
 
@@ -51,7 +52,7 @@ class SimRecord:
     normal_planned: dict
     normal_simulated: dict
     stance: dict
-    soles: dict
+    corners: dict        # each sole box's bottom corners (4, 3), world
 
 
 @dataclass
@@ -61,10 +62,13 @@ class SimResult:
     fell_at: float | None = None
     reached: bool = False
     standing_height: float = 1.0     # the base's height standing [m]
+    steps_per_knot: int = 1          # control steps in one of the plan's intervals
 
 
-def reference_at(problem, robot, model, data, foot_frame_ids, X, U, k: int, sigma: float) -> WholeBodyReference:
-    """The controller's reference at time sigma (0-1) through interval k of a plan (X, U)."""
+def reference_at(problem, robot, model, data, foot_frame_ids, X, U, points, k: int,
+                 sigma: float) -> WholeBodyReference:
+    """The controller's reference at time sigma (0-1) through interval k of a plan (X, U), whose
+    contact points at the knots are `points` (N+1, 3, n_c)."""
     P = problem
     x = X[k] + sigma * (X[k + 1] - X[k])
     rho = P.X.get_np(x, "rho")
@@ -75,7 +79,7 @@ def reference_at(problem, robot, model, data, foot_frame_ids, X, U, k: int, sigm
     q_ref = robot.pin_configuration(P.X.get_np(x, "p_B"), rho, s)
     pin.framesForwardKinematics(model, data, q_ref)
     forces = P.X.get_np(x, "f").copy()
-    points = P.points(x)
+    points = points[k] + sigma * (points[k + 1] - points[k])      # on their line, (38)
     stance, placement = {}, {}
     for foot, idx in P.feet_index.items():
         stance[foot] = bool(points[2, idx].max() < STANCE_HEIGHT)
@@ -99,7 +103,7 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> 
     ref_data = wbc.model.createData()
     steps = int(round(P.dt / sim.model.opt.timestep))
     advance = settings.walk.advance_knots
-    result = SimResult(standing_height=float(q0[2]))
+    result = SimResult(standing_height=float(q0[2]), steps_per_knot=steps)
     plan_X, t = None, 0.0
     monitor = GoalMonitor(settings.walk)
     for cycle in range(max_cycles):
@@ -110,24 +114,24 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> 
         t0 = time.perf_counter()
         r = core.advance(chi, goal, 1_000_000_000 + int(round(t * 1e9)))
         solve_wall = time.perf_counter() - t0
-        plan_X = r.X
+        plan_X, plan_points = r.X, P.points(r.X)
         dist, yaw = planner.goal_errors(chi, goal)
         for k in range(advance):
             for i in range(steps):
-                ref = reference_at(P, robot, wbc.model, ref_data, wbc.foot_frame_ids, r.X, r.U, k, i / steps)
+                ref = reference_at(P, robot, wbc.model, ref_data, wbc.foot_frame_ids, r.X, r.U, plan_points, k,
+                                   i / steps)
                 qs, vs = sim.state()
                 tau, _ = wbc.torques(qs, vs, ref)
                 sim.data.ctrl[:] = tau
                 mujoco.mj_step(sim.model, sim.data)
                 qs, _ = sim.state()
                 F = sim.sole_contact_forces()
-                corners = sim.sole_corners()
                 result.records.append(SimRecord(
                     t=t + (k * steps + i + 1) * sim.model.opt.timestep, base=qs[:3].copy(), com=sim.com(),
                     com_ref=ref.com.copy(), joints_error=float(np.sqrt(np.mean((qs[7:] - ref.joints) ** 2))),
                     normal_planned={f: float(ref.forces[2, idx].sum()) for f, idx in P.feet_index.items()},
                     normal_simulated={f: float(F[f][2]) for f in F}, stance=dict(ref.stance),
-                    soles={f: c.mean(axis=0) for f, c in corners.items()}))
+                    corners=sim.sole_corners()))
                 if qs[2] < FALLEN * q0[2] and result.fell_at is None:
                     result.fell_at = result.records[-1].t
         t += advance * P.dt

@@ -27,7 +27,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from ..core.robot_model import GRAVITY, RobotModel
+from ..core.robot_model import (GRAVITY, RobotModel, quat_from_rotation, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz,
+                                rotation_from_quat)
 
 MIN_INERTIA = 1e-6
 """Lower bound on each body's principal inertias [kg m^2] (links the URDF gives none)."""
@@ -47,11 +48,6 @@ def bounded_inertias(model: pin.Model) -> pin.Model:
             rotational = axes @ np.diag(np.maximum(eigenvalues, MIN_INERTIA)) @ axes.T
             bounded.inertias[i] = pin.Inertia(inertia.mass, inertia.lever, rotational)
     return bounded
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    q = pin.Quaternion(R)
-    return np.array([q.w, q.x, q.y, q.z])
 
 
 def _hinge_axis(joint) -> np.ndarray:
@@ -85,7 +81,7 @@ class PhysicsModel:
         for i in range(1, m.njoints):
             joint, placement, inertia = m.joints[i], m.jointPlacements[i], m.inertias[i]
             body = bodies[m.parents[i]].add_body(name=m.names[i], pos=placement.translation,
-                                                 quat=_quat_wxyz(placement.rotation))
+                                                 quat=quat_from_rotation(placement.rotation))
             bodies[i] = body
             body.explicitinertial = True
             body.mass = inertia.mass
@@ -116,7 +112,7 @@ class PhysicsModel:
             name = f"{foot}_sole"
             bodies[f.parentJoint].add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
                                            size=[s.foot_length / 2, s.foot_width / 2, SOLE_THICKNESS / 2],
-                                           pos=centre.translation, quat=_quat_wxyz(centre.rotation),
+                                           pos=centre.translation, quat=quat_from_rotation(centre.rotation),
                                            friction=[mu, 0.005, 0.0001])
             self.sole_geoms[foot] = name
         self.spec = spec
@@ -128,25 +124,23 @@ class PhysicsModel:
     @staticmethod
     def qpos_from_pin(q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
-        return np.concatenate([q[:3], [q[6]], q[3:6], q[7:]])
+        return np.concatenate([q[:3], quat_xyzw_to_wxyz(q[3:7]), q[7:]])
 
     @staticmethod
     def pin_from_qpos(qpos: np.ndarray) -> np.ndarray:
         qpos = np.asarray(qpos, dtype=float)
-        return np.concatenate([qpos[:3], qpos[4:7], [qpos[3]], qpos[7:]])
+        return np.concatenate([qpos[:3], quat_wxyz_to_xyzw(qpos[3:7]), qpos[7:]])
 
     @staticmethod
     def qvel_from_pin(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
         qvel = np.array(v, dtype=float)
-        qvel[:3] = R @ qvel[:3]
+        qvel[:3] = rotation_from_quat(quat_xyzw_to_wxyz(q[3:7])) @ qvel[:3]
         return qvel
 
     @staticmethod
     def pin_from_qvel(qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        R = pin.Quaternion(qpos[3], qpos[4], qpos[5], qpos[6]).toRotationMatrix()
         v = np.array(qvel, dtype=float)
-        v[:3] = R.T @ v[:3]
+        v[:3] = rotation_from_quat(qpos[3:7]).T @ v[:3]
         return v
 
     def set_state(self, q: np.ndarray, v: np.ndarray | None = None) -> None:

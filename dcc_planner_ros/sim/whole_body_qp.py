@@ -118,11 +118,11 @@ class WholeBodyQP:
         pin.computeAllTerms(m, d, q, v)
         M = np.triu(d.M) + np.triu(d.M, 1).T
         h = d.nle.copy()
+        J_com = d.Jcom.copy()
         pin.forwardKinematics(m, d, q, v, np.zeros(nv))     # drift accelerations (a = 0)
         pin.updateFramePlacements(m, d)
         pin.centerOfMass(m, d, q, v, np.zeros(nv))
         com, com_vel, com_drift = d.com[0].copy(), d.vcom[0].copy(), d.acom[0].copy()
-        J_com = pin.jacobianCenterOfMass(m, d, q, False)
         Jc = np.vstack([pin.getFrameJacobian(m, d, fid, LWA)[:3] for fid in self.corner_frames])   # (3 n_c, nv)
 
         nx = nv + 3 * nc
