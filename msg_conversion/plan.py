@@ -96,6 +96,17 @@ def contact_forces(plan: PlanData) -> Float64MultiArray:
     return msg
 
 
+def centroidal_momentum(plan: PlanData) -> Float64MultiArray:
+    """The centroidal momentum h over the horizon (linear, then angular about the CoM; world),
+    layout dims knot, axis (row-major)."""
+    K = plan.momentum.shape[0]
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="knot", size=K, stride=K * 6),
+                      MultiArrayDimension(label="axis", size=6, stride=6)]
+    msg.data = plan.momentum.reshape(-1).tolist()
+    return msg
+
+
 def base_trajectory(plan: PlanData, name: str = "base") -> MultiDOFJointTrajectory:
     """The floating base's pose (world) and twist (base frame, as Odometry's) over the horizon."""
     msg = _stamp_header(MultiDOFJointTrajectory(), plan)
@@ -219,6 +230,34 @@ def contact_points_to_arrays(msg: MultiDOFJointTrajectory) -> tuple[list, np.nda
     return list(msg.joint_names), pos, vel
 
 
+def plan_from_messages(joints: JointTrajectory, base: MultiDOFJointTrajectory, points: MultiDOFJointTrajectory,
+                       forces: Float64MultiArray, com: Path, momentum: Float64MultiArray | None = None) -> PlanData:
+    """The PlanData of one cycle's messages (what an inner controller tracks; no footsteps)."""
+    names, t, positions, velocities, stamp = joint_trajectory_to_arrays(joints)
+    _, base_pos, base_quat, base_lin, base_ang, base_stamp = base_trajectory_to_arrays(base)
+    point_names, point_pos, point_vel = contact_points_to_arrays(points)
+    f = forces_from_message(forces)
+    K = len(t)
+    stamps = {"joint_trajectory": stamp, "base_trajectory": base_stamp,
+              "contact_points": stamp_to_ns(points.header.stamp), "com_trajectory": stamp_to_ns(com.header.stamp)}
+    if len(set(stamps.values())) != 1:
+        raise ValueError(f"the messages are of different plans: stamps {stamps}")
+    sizes = {"base_trajectory": len(base_pos), "contact_points": len(point_pos), "contact_forces": f.shape[0],
+             "com_trajectory": len(com.poses)}
+    if momentum is not None:
+        sizes["centroidal_momentum"] = momentum.layout.dim[0].size
+    if any(n != K for n in sizes.values()):
+        raise ValueError(f"the messages' knots differ: joint_trajectory {K}, {sizes}")
+    return PlanData(
+        stamp_ns=stamp, frame_id=joints.header.frame_id, t=t, joint_names=names, joint_positions=positions,
+        joint_velocities=velocities, contact_names=point_names, contact_positions=point_pos,
+        contact_velocities=point_vel, contact_forces=f,
+        com=np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in com.poses]),
+        base_positions=base_pos, base_quaternions=base_quat, base_linear_velocities=base_lin,
+        base_angular_velocities=base_ang,
+        momentum=None if momentum is None else np.asarray(momentum.data, dtype=float).reshape(K, 6))
+
+
 def plan_messages(plan: PlanData, soles: dict) -> dict:
     """Every plan output of the node by topic; `soles` maps 'left'/'right' to (position, rotation, frame)."""
     out = {"dcc_planner/joint_trajectory": joint_trajectory(plan),
@@ -233,4 +272,6 @@ def plan_messages(plan: PlanData, soles: dict) -> dict:
     out["dcc_planner/markers"] = markers(plan)
     if plan.base_positions is not None:
         out["dcc_planner/base_trajectory"] = base_trajectory(plan)
+    if plan.momentum is not None:
+        out["dcc_planner/centroidal_momentum"] = centroidal_momentum(plan)
     return out

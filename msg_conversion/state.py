@@ -120,3 +120,12 @@ def goal_from_pose(msg, world_frame: str) -> tuple[float, float, float]:
         raise InputError(f"goal_pose.orientation has norm {norm:.4f}, not a unit quaternion")
     yaw = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
     return float(x), float(y), yaw
+
+
+def fill_wrench(msg, force, torque, frame_id: str, stamp_ns: int) -> None:
+    """Write a force and torque [N, N m] in `frame_id` into a WrenchStamped."""
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    f, t = msg.wrench.force, msg.wrench.torque
+    f.x, f.y, f.z = (float(v) for v in force)
+    t.x, t.y, t.z = (float(v) for v in torque)

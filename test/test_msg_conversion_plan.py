@@ -5,7 +5,8 @@ import pytest
 
 from msg_conversion.plan import (PlanData, com_path, contact_forces, contact_points, contact_points_to_arrays,
                                  foot_wrench, footsteps, forces_from_message, joint_trajectory,
-                                 joint_trajectory_to_arrays, joint_velocity_command, markers)
+                                 joint_trajectory_to_arrays, joint_velocity_command, markers, plan_from_messages,
+                                 plan_messages)
 from msg_conversion.state import stamp_to_ns
 
 
@@ -19,7 +20,31 @@ def plan():
                     joint_velocities=rng.normal(size=(K, n)), contact_names=names,
                     contact_positions=rng.normal(size=(K, nc, 3)), contact_velocities=rng.normal(size=(K, nc, 3)),
                     contact_forces=rng.normal(size=(K, nc, 3)), com=rng.normal(size=(K, 3)),
-                    footsteps=[("left", 0.2, 0.07, 0.0), ("right", 0.4, -0.07, 0.1)])
+                    footsteps=[("left", 0.2, 0.07, 0.0), ("right", 0.4, -0.07, 0.1)],
+                    base_positions=rng.normal(size=(K, 3)),
+                    base_quaternions=(lambda q: q / np.linalg.norm(q, axis=1, keepdims=True))(rng.normal(size=(K, 4))),
+                    base_linear_velocities=rng.normal(size=(K, 3)), base_angular_velocities=rng.normal(size=(K, 3)),
+                    momentum=rng.normal(size=(K, 6)))
+
+
+def test_a_controller_reads_the_plan_back_from_one_cycles_messages(plan):
+    """What the mock robot with physics tracks: the PlanData of the node's messages, all of it."""
+    soles = {foot: (np.zeros(3), np.eye(3), f"{foot}_sole") for foot in ("left", "right")}
+    out = plan_messages(plan, soles)
+    topics = ["joint_trajectory", "base_trajectory", "contact_points", "contact_forces", "com_trajectory",
+              "centroidal_momentum"]
+    back = plan_from_messages(*(out[f"dcc_planner/{t}"] for t in topics))
+    assert back.stamp_ns == plan.stamp_ns and back.frame_id == plan.frame_id
+    assert back.joint_names == plan.joint_names and back.contact_names == plan.contact_names
+    for name in ("t", "joint_positions", "joint_velocities", "contact_positions", "contact_velocities",
+                 "contact_forces", "com", "base_positions", "base_quaternions", "base_linear_velocities",
+                 "base_angular_velocities", "momentum"):
+        assert np.allclose(getattr(back, name), getattr(plan, name), rtol=0, atol=1e-9), name
+    # messages of two plans are not one plan
+    other = out["dcc_planner/com_trajectory"]
+    other.header.stamp.sec += 1
+    with pytest.raises(ValueError, match="different plans"):
+        plan_from_messages(*(out[f"dcc_planner/{t}"] for t in topics))
 
 
 def test_joint_trajectory_round_trip(plan):

@@ -1,19 +1,38 @@
 """The closed loop of planner, whole-body QP and MuJoCo (sim/closed_loop.py), from standing towards
 a goal 1 m ahead, for its first 1.2 s (6 planning cycles, the first from a shipped plan): the
 simulated robot does not fall, lifts the planned foot while the other carries its weight, and its
-ground forces follow the planned ones."""
+ground forces follow the planned ones. Its sim.mcap, read back by rosbags, holds the planner's
+topics of every cycle and the simulated robot's."""
+
+from pathlib import Path
 
 import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
-from dcc_planner_ros.apps.sim import stance_slip, summarize
+from dcc_planner_ros.apps.sim import SimLog, summarize
+from dcc_planner_ros.sim.physics_figures import stance_slip
+from dcc_planner_ros.core.planning_core import PlanningCore
 from dcc_planner_ros.core.receding_horizon import Goal
 from dcc_planner_ros.core.robot_model import STANDARD_GRAVITY
 from dcc_planner_ros.sim.closed_loop import run_sim
 
 
-def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings):
+def read_log(path: Path) -> dict:
+    """topic -> [(log time, message)] of an MCAP file, by rosbags."""
+    out: dict = {}
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings, tmp_path):
     goal = Goal(1.0, 0.0, 0.0)
-    result, core, sim = run_sim(icub_settings, goal, max_cycles=6, progress=lambda line: None)
+    core = PlanningCore(icub_settings)
+    log = SimLog(tmp_path / "sim.mcap", core.problem, icub_settings)
+    result, core, sim = run_sim(icub_settings, goal, max_cycles=6, progress=lambda line: None, log=log, core=core)
+    log.close()
     robot = core.problem.robot
     weight = robot.mass * STANDARD_GRAVITY
     assert result.fell_at is None and len(result.cycles) == 6
@@ -30,3 +49,20 @@ def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings):
     assert summary["stance_slip_max_m"] == stance_slip(result.records) < 0.01
     assert summary["fell"] is False and summary["min_base_height_ratio"] > 0.8
     assert np.isfinite(summary["tracking"]["com_rms_m"]) and summary["failed_solves"] == 0
+
+    # the log: each cycle's planner input and plan, the simulated robot every 10 control steps
+    topics = read_log(tmp_path / "sim.mcap")
+    assert len(topics["joint_states"]) == len(topics["dcc_planner/contact_forces"]) == 6
+    assert len(topics["goal_pose"]) == 1 and topics["goal_pose"][0][1].pose.position.x == 1.0
+    every = 10
+    limit = np.where(sim.model.actuator_forcelimited, sim.model.actuator_forcerange[:, 1], np.inf)
+    assert len(topics["sim/joint_states"]) == len(result.records) // every
+    for (stamp, js), (_, odom), (_, left), (_, right), rec in zip(
+            topics["sim/joint_states"], topics["sim/odom"], topics["sim/left_foot_wrench"],
+            topics["sim/right_foot_wrench"], result.records[every - 1::every]):
+        assert abs(stamp * 1e-9 - 1.0 - rec.t) < 1e-6
+        assert np.allclose([odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z],
+                           rec.base, atol=1e-12)
+        assert left.wrench.force.z == rec.normal_simulated["left"]
+        assert right.wrench.force.z == rec.normal_simulated["right"]
+        assert np.all(np.abs(js.effort) <= limit + 1e-9), "a logged torque beyond the motor's limit"

@@ -164,10 +164,16 @@ def cmd_demo(args) -> int:
     params = Path(args.params) if args.params else robot_config_path(args.robot)
     out = Path(args.out) if args.out else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
     summary = run_demo(tuple(args.goal), out, params, time_limit_s=args.time_limit, max_cycles=args.max_cycles,
-                       progress=lambda line: print(line, flush=True))
+                       progress=lambda line: print(line, flush=True), physics=args.physics)
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']} m "
           f"after {summary['cycles']} cycles, {len(summary['touchdowns'])} touchdowns, "
           f"median solve {summary['solve_time_s']['median']:.2f} s")
+    if summary.get("physics"):
+        ph = summary["physics"]
+        rms = ph["tracking"]["normal_force_rms_of_weight"] if ph.get("tracking") else {}
+        print(f"physics: {'fell at %.2f s' % ph['fall_time_s'] if ph['fell'] else 'did not fall'}; lowest base "
+              f"{ph['min_base_height_ratio']:.0%} of standing; stance slip {ph['stance_slip_max_m'] * 1000:.1f} mm; "
+              f"normal force RMS error {' / '.join(f'{v:.1%}' for v in rms.values())} of the weight")
     print(f"outputs in {out}: demo.mcap, summary.json, demo.png (node and mock robot output: node.txt, mock.txt)")
     return 0 if summary["reached"] else 1
 
@@ -350,6 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--params", help="params file instead of config/<robot>.yaml")
     d.add_argument("--time-limit", type=float, default=2400.0, help="wall-clock limit [s] (default 2400)")
     d.add_argument("--max-cycles", type=int, default=100, help="planning cycles before stopping (default 100)")
+    d.add_argument("--physics", action="store_true",
+                   help="the mock robot in MuJoCo, tracking the node's references with the whole-body QP controller "
+                        "(as sim); summary.json then has the physics figures under 'physics'")
     d.add_argument("--out", help="run folder (default runs/demo-<date>)")
     d.set_defaults(func=cmd_demo)
 

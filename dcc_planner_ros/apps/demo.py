@@ -6,7 +6,9 @@ simulation by one cycle per plan), sends the goal as RViz's goal tool sends it
 (a PoseStamped in the world frame), prints each cycle (cycle, simulated time,
 solve time, distance to goal), and stops when the goal is reached or at the
 limits. It then stops both processes with SIGINT (the node finishes its log) and
-writes ``summary.json`` (the walk's fields) and ``demo.png``.
+writes ``summary.json`` (the walk's fields) and ``demo.png``. With ``--physics`` the mock
+robot is the MuJoCo robot tracking the node's references with the whole-body QP (as ``sim``),
+and summary.json's ``physics`` holds its figures (sim/physics_figures).
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def _stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
 
 
 def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_limit_s: float = 900.0,
-             max_cycles: int = 100, progress=print) -> dict:
+             max_cycles: int = 100, progress=print, physics: bool = False) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
@@ -66,7 +68,10 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     log = out / "demo.mcap"
     node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
                    "-p", f"node.log:={log}"], out / "node.txt")
-    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}", "-p", "lockstep:=0.2"],
+    physics_file = out / "physics.json"
+    physics_file.unlink(missing_ok=True)
+    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}", "-p", "lockstep:=0.2",
+                   *(["-p", "physics:=true", "-p", f"physics_summary:={physics_file}"] if physics else [])],
                   out / "mock.txt")
     rclpy.init()
     demo = rclpy.create_node("dcc_planner_demo")
@@ -121,8 +126,13 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
         demo.destroy_node()
         rclpy.shutdown()
         node_rc, mock_rc = _stop(node), _stop(mock)
-    return _summary(settings, goal, out, rows, points, forces, coms, monitor.reached, node_rc, mock_rc, feet,
-                    mass)
+    summary = _summary(settings, goal, out, rows, points, forces, coms, monitor.reached, node_rc, mock_rc, feet,
+                       mass)
+    if physics:
+        # the mock robot's figures in MuJoCo (sim/physics_figures), written as it stopped
+        summary["physics"] = json.loads(physics_file.read_text()) if physics_file.exists() else None
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
 
 
 def _feet_and_mass(settings) -> tuple[dict, float]:

@@ -2,8 +2,10 @@
 
 Runs sim/closed_loop.py and writes ``summary.json`` (the walk's fields, and whether and when the
 robot fell, its lowest base height, tracking errors of joints, CoM and normal forces, the stance
-feet's slip; docs' interfaces) and ``sim.png`` (footsteps and CoM from above; planned against
-simulated normal force per foot; the base's height).
+feet's slip; docs' interfaces), ``sim.mcap`` (walk.mcap's topics, each cycle's planner input and
+outputs, and the simulation's own ``sim/*`` topics: the simulated joints with the controller's
+torques, base, and the ground's force on each sole) and ``sim.png`` (footsteps and CoM from above;
+planned against simulated normal force per foot; the base's height).
 """
 
 from __future__ import annotations
@@ -14,52 +16,55 @@ from pathlib import Path
 import numpy as np
 
 from ..core.receding_horizon import Goal
-from ..core.contact_state import load_threshold, touchdowns
-from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
-from ..sim.closed_loop import FALLEN, run_sim
+from ..sim.closed_loop import run_sim
+from ..sim.physics_figures import physics_figures
+from .walk import WalkLog
+
+SIM_TOPICS = {"sim/joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
+              "sim/odom": ("nav_msgs/msg/Odometry", "sensor_data"),
+              "sim/left_foot_wrench": ("geometry_msgs/msg/WrenchStamped", "sensor_data"),
+              "sim/right_foot_wrench": ("geometry_msgs/msg/WrenchStamped", "sensor_data")}
+"""The simulation's topics in sim.mcap: joints (position, velocity, and as effort the torque the
+controller applied), the base, and the ground's force on each sole box (world frame; its torque
+is not measured, zero)."""
 
 
-def stance_slip(records) -> float:
-    """The largest distance a sole's centre moved within one stretch of stance [m]."""
-    worst = 0.0
-    for foot in ("left", "right"):
-        start = None
-        for r in records:
-            if r.stance[foot] and r.normal_simulated[foot] > 0.0:
-                centre = r.corners[foot].mean(axis=0)
-                start = centre if start is None else start
-                worst = max(worst, float(np.linalg.norm(centre[:2] - start[:2])))
-            else:
-                start = None
-    return worst
+class SimLog(WalkLog):
+    """sim.mcap: walk.mcap's topics (the state the planner planned from, the goal, every output),
+    and the simulated robot on the ``sim/*`` topics."""
+
+    def __init__(self, path: Path, problem, settings: Settings):
+        super().__init__(path, problem, settings)
+        for topic, (msgtype, qos) in SIM_TOPICS.items():
+            self.log.add_topic(topic, msgtype, qos)
+        self.robot = problem.robot
+
+    def physics(self, stamp_ns: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sole_forces: dict) -> None:
+        from geometry_msgs.msg import WrenchStamped
+        from nav_msgs.msg import Odometry
+        from sensor_msgs.msg import JointState
+
+        from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, fill_wrench
+        ns = self.settings.node
+        js, odom = JointState(), Odometry()
+        fill_joint_state(js, self.robot.model_joint_names, q[7:], v[6:], stamp_ns)
+        js.effort = [float(x) for x in tau]
+        p_B, rho, _ = self.robot.planner_state(q)
+        fill_odometry(odom, BaseSample(p_B, rho, v[:3], v[3:6], ns.world_frame, ns.base_frame, stamp_ns))
+        self.log.write("sim/joint_states", js, stamp_ns)
+        self.log.write("sim/odom", odom, stamp_ns)
+        for foot, force in sole_forces.items():
+            w = WrenchStamped()
+            fill_wrench(w, force, np.zeros(3), ns.world_frame, stamp_ns)
+            self.log.write(f"sim/{foot}_foot_wrench", w, stamp_ns)
 
 
-def simulated_touchdowns(records, robot, every: int) -> list[dict]:
-    """Each simulated touchdown, by contact_state.touchdowns on the sole boxes' corners and the
-    ground's normal force on each sole (shared evenly by its corners), read at every `every`-th
-    control step, the plan's knots as the walk reads them: at 1 kHz a landing foot's force and
-    height cross the thresholds several times within a few milliseconds."""
-    records = records[every - 1::every]
-    feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
-                  for foot in ("left", "right")}
-    points = np.zeros((len(records), 3, len(robot.contact_points)))
-    forces = np.zeros_like(points)
-    for k, r in enumerate(records):
-        for foot, idx in feet_index.items():
-            points[k][:, idx] = r.corners[foot].T
-            forces[k][2, idx] = r.normal_simulated[foot] / len(idx)
-    return touchdowns([r.t for r in records], points, forces, feet_index, load_threshold(robot.mass))
-
-
-def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float) -> dict:
+def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, log: str | None = None) -> dict:
     """summary.json (the interfaces' fields of ``sim``: the walk's, and the physics' own)."""
     recs = result.records
-    weight = robot.mass * STANDARD_GRAVITY
     sim_time = recs[-1].t if recs else 0.0
     solves = np.array([c["solve_s"] for c in result.cycles]) if result.cycles else np.zeros(1)
-    force_rms = {f: float(np.sqrt(np.mean([(r.normal_simulated[f] - r.normal_planned[f]) ** 2 for r in recs])))
-                 for f in ("left", "right")}
     last = result.cycles[-1] if result.cycles else {}
     return {
         "robot": robot.settings.name, "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw},
@@ -72,17 +77,10 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float) ->
         "real_time_factor": float(np.median(solves)) / advance_s,
         "iterations_median": float(np.median([c["iterations"] for c in result.cycles])) if result.cycles else 0.0,
         "failed_solves": sum(not c["success"] for c in result.cycles),
-        "touchdowns": simulated_touchdowns(recs, robot, result.steps_per_knot),
         "max_complementarity_residual": max((c["max_complementarity_residual"] for c in result.cycles), default=0.0),
         "max_com_consistency_error": max((c["max_com_consistency_error"] for c in result.cycles), default=0.0),
-        "log": None,
-        "fell": result.fell_at is not None, "fall_time_s": result.fell_at, "fallen_below_ratio": FALLEN,
-        "min_base_height_ratio": min(float(r.base[2]) for r in recs) / result.standing_height if recs else None,
-        "stance_slip_max_m": stance_slip(recs),
-        "tracking": {"joint_position_rms_rad": float(np.sqrt(np.mean([r.joints_error ** 2 for r in recs]))),
-                     "com_rms_m": float(np.sqrt(np.mean([np.sum((r.com - r.com_ref) ** 2) for r in recs]))),
-                     "normal_force_rms_N": force_rms,
-                     "normal_force_rms_of_weight": {f: v / weight for f, v in force_rms.items()}},
+        "log": log,
+        **physics_figures(result, robot),
         "cycle_log": result.cycles,
     }
 
@@ -117,10 +115,16 @@ def plot(result, path: Path) -> None:
 
 
 def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=print) -> dict:
+    from ..core.planning_core import PlanningCore
     out.mkdir(parents=True, exist_ok=True)
-    result, core, sim = run_sim(settings, goal, max_cycles, progress)
+    core = PlanningCore(settings)
+    log = SimLog(out / "sim.mcap", core.problem, settings)
+    try:
+        result, core, sim = run_sim(settings, goal, max_cycles, progress, log=log, core=core)
+    finally:
+        log.close()
     summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep),
-                        settings.walk.advance_knots * settings.horizon.dt)
+                        settings.walk.advance_knots * settings.horizon.dt, str(out / "sim.mcap"))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot(result, out / "sim.png")
     return summary

@@ -53,3 +53,5 @@ class PlanData:
     base_quaternions: np.ndarray | None = None      # (K, 4) (w, x, y, z)
     base_linear_velocities: np.ndarray | None = None   # (K, 3) base frame [m/s]
     base_angular_velocities: np.ndarray | None = None  # (K, 3) base frame [rad/s]
+    momentum: np.ndarray | None = None              # (K, 6) centroidal momentum h, linear then
+                                                    # angular about the CoM, world [kg m/s, kg m^2/s]

@@ -45,7 +45,8 @@ def plan_data(problem: DCCProblem, X: np.ndarray, U: np.ndarray, stamp_ns: int, 
         contact_forces=L.get_np(X, "f").swapaxes(1, 2), com=L.get_np(X, "com"),
         footsteps=[(foot, x, y, yaw) for foot, x, y, yaw, _ in steps],
         base_positions=L.get_np(X, "p_B"), base_quaternions=rho / np.linalg.norm(rho, axis=1, keepdims=True),
-        base_linear_velocities=Lu.get_np(U_knots, "v_B"), base_angular_velocities=omega)
+        base_linear_velocities=Lu.get_np(U_knots, "v_B"), base_angular_velocities=omega,
+        momentum=L.get_np(X, "h"))
 
 
 def standing_states(problem: DCCProblem, chi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -76,7 +76,9 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     otherwise leave the point carrying force in the air, where the DCC of the first interval
     (eq. 14) allows no force; a point higher up carries none. Contact points that are states
     are moved down; contact points of the joints (settings.contact.points: kinematic) come
-    down with the base, by the mean height of the points put down, where it is above ON_GROUND.
+    down with the base, by the mean height of the points put down, where it is farther than
+    ON_GROUND from the ground: above it, or below it (a simulator's soft contact lets a loaded sole
+    sink a few tenths of a millimetre, and a point below the ground breaks (52) at the first knot).
     """
     nu = np.concatenate([v_B, omega_B, s_dot])
     p_B, rho_B, s = (np.asarray(v, float) for v in (p_B, rho_B, s))
@@ -86,7 +88,7 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     carrying = f[2] > 0.0
     down = carrying & (p[2] <= contact_height)
     f[:, carrying & ~down] = 0.0
-    if problem.kinematic_points and down.any() and p[2, down].mean() > ON_GROUND:
+    if problem.kinematic_points and down.any() and abs(p[2, down].mean()) > ON_GROUND:
         p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
         return state_from_configuration(problem, p_B, rho_B, s, nu, f)
     X.set_np(chi, "f", f)

@@ -11,6 +11,12 @@ With ``lockstep`` > 0 it is its own clock (``/clock``; run the planner with
 plan for its current state arrives, then publishes that state and waits, the way
 a simulator runs in lockstep with a slow controller. With ``lockstep`` = 0 it runs
 in real time and holds still once the newest plan's horizon is used up.
+
+With ``physics`` (lockstep only) the robot is instead the MuJoCo robot of ``dcc-planner sim``
+(sim/closed_loop.SimulatedRobot): the whole-body QP controller tracks the plan read back from
+the node's messages (joint, base and CoM trajectories, contact points, forces and centroidal
+momentum; msg_conversion.plan_from_messages) at 1 kHz, and the state published is the simulated
+one. At shutdown it writes the physics figures (sim/physics_figures) to ``physics_summary``.
 """
 
 from __future__ import annotations
@@ -25,12 +31,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
-from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays
-from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
+from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays, plan_from_messages
+from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, stamp_to_ns
 
 from ..core.kinematic_robot import KinematicRobot
 from ..core.robot_model import RobotModel
@@ -84,6 +91,12 @@ class MockRobot(Node):
                         "use_sim_time:=true); 0: real time, stamped with the wall clock, as the node's default [s]"))
         self.declare_parameter("robot_params", "", ParameterDescriptor(
             description="params file of the planner (its robot.* parameters); empty: the iCub defaults"))
+        self.declare_parameter("physics", False, ParameterDescriptor(
+            description="track the references with the whole-body QP controller in MuJoCo (as dcc-planner sim) "
+                        "instead of integrating them kinematically; needs lockstep > 0"))
+        self.declare_parameter("physics_summary", "", ParameterDescriptor(
+            description="with physics: a JSON file written at shutdown with the physics figures (fell, "
+                        "lowest base height, stance slip, tracking errors); empty: none"))
         path = self.get_parameter("robot_params").value
         self.settings = _settings_from_file(path) if path else Settings()
         self.robot = RobotModel(self.settings.robot)
@@ -92,30 +105,86 @@ class MockRobot(Node):
         self.rate = float(self.get_parameter("rate").value)
         self.lockstep = float(self.get_parameter("lockstep").value)
         self.t_ns = 0 if self.lockstep > 0 else self.get_clock().now().nanoseconds
+        self.physics = None
+        if bool(self.get_parameter("physics").value):
+            if self.lockstep <= 0:
+                raise ValueError("mock robot: physics needs lockstep > 0 (the simulation waits for each plan)")
+            from ..sim.closed_loop import SimulatedRobot
+            self.physics = SimulatedRobot(self.robot)
+            self.messages: dict = {}        # the newest message of each plan topic since the last window
         self._lock = threading.Lock()
         self.js_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self.odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.lockstep > 0 else None
         self.create_subscription(JointTrajectory, "dcc_planner/joint_trajectory", self._on_joints, RELIABLE)
         self.create_subscription(MultiDOFJointTrajectory, "dcc_planner/base_trajectory", self._on_base, RELIABLE)
+        if self.physics is not None:
+            for topic, cls in (("contact_points", MultiDOFJointTrajectory), ("contact_forces", Float64MultiArray),
+                               ("com_trajectory", Path), ("centroidal_momentum", Float64MultiArray)):
+                self.create_subscription(cls, f"dcc_planner/{topic}",
+                                         lambda msg, topic=topic: self._on_plan_part(topic, msg), RELIABLE)
         if self.lockstep > 0:
             self.t_ns = 1_000_000_000          # simulated time starts at 1 s
             self.create_timer(0.1, self._publish)  # the held state again (sensor QoS may drop one)
         else:
             self.create_timer(1.0 / self.rate, self._tick)
         self.get_logger().info(f"mock {self.settings.robot.name} standing; "
-                               + (f"lockstep {self.lockstep} s per plan" if self.lockstep > 0 else "real time"))
+                               + (f"lockstep {self.lockstep} s per plan" if self.lockstep > 0 else "real time")
+                               + ("; physics: MuJoCo and the whole-body QP" if self.physics is not None else ""))
 
     # ------------------------------------------------------------------ references
     def _on_joints(self, msg: JointTrajectory) -> None:
         with self._lock:
             self.plan.joints = joint_trajectory_to_arrays(msg)
-        self._maybe_advance()
+        self._on_plan_part("joint_trajectory", msg)
 
     def _on_base(self, msg: MultiDOFJointTrajectory) -> None:
         with self._lock:
             self.plan.base = base_trajectory_to_arrays(msg)
-        self._maybe_advance()
+        self._on_plan_part("base_trajectory", msg)
+
+    def _on_plan_part(self, topic: str, msg) -> None:
+        if self.physics is not None:
+            with self._lock:
+                self.messages[topic] = msg
+            self._maybe_simulate()
+        else:
+            self._maybe_advance()
+
+    def _maybe_simulate(self) -> None:
+        """Physics: one cycle's six plan messages for the current state advance MuJoCo by a window."""
+        with self._lock:
+            m = self.messages
+            if len(m) < 6 or any(stamp_to_ns(m[t].header.stamp) != self.t_ns
+                                 for t in ("joint_trajectory", "base_trajectory", "contact_points", "com_trajectory")):
+                return
+            try:
+                plan = plan_from_messages(m["joint_trajectory"], m["base_trajectory"], m["contact_points"],
+                                          m["contact_forces"], m["com_trajectory"], m["centroidal_momentum"])
+            except ValueError as e:       # a forces message of another cycle: wait for this cycle's
+                self.get_logger().warning(f"mock robot: {e}")
+                return
+            self.messages = {}
+            self.physics.track(plan, self.lockstep)
+            self.t_ns += int(round(self.lockstep * 1e9))
+            if self.physics.result.fell_at is not None and not getattr(self, "_fell_said", False):
+                self._fell_said = True
+                self.get_logger().error(f"mock robot: fell at {self.physics.result.fell_at:.2f} s of simulated time")
+        self._publish()
+
+    def write_physics_summary(self) -> None:
+        path = self.get_parameter("physics_summary").value
+        if self.physics is None or not path:
+            return
+        import json
+        from ..sim.physics_figures import physics_figures
+        result = self.physics.result
+        result.steps_per_knot = int(round(self.settings.horizon.dt / self.physics.h))
+        with self._lock:
+            figures = physics_figures(result, self.robot)
+        figures["sim_time_s"] = self.physics.t
+        with open(path, "w") as f:
+            json.dump(figures, f, indent=2)
 
     def _apply(self, t_ns: int) -> None:
         v = self.plan.velocities_at(t_ns, self.robot.joint_names)
@@ -155,15 +224,20 @@ class MockRobot(Node):
     # ------------------------------------------------------------------ state out
     def _publish(self) -> None:
         with self._lock:
-            st, t_ns = self.state, self.t_ns
+            t_ns = self.t_ns
             if self.clock_pub is not None:
                 c = Clock()
                 c.clock.sec, c.clock.nanosec = divmod(t_ns, 1_000_000_000)
                 self.clock_pub.publish(c)
+            if self.physics is not None:
+                p_B, rho, s, v_B, omega, s_dot = self.physics.estimate()
+            else:
+                st = self.state
+                p_B, rho, s, v_B, omega, s_dot = st.p_B, st.rho, st.s, st.v_B, st.omega, st.s_dot
             js = JointState()
-            fill_joint_state(js, self.robot.joint_names, st.s, st.s_dot, t_ns)
+            fill_joint_state(js, self.robot.joint_names, s, s_dot, t_ns)
             odom = Odometry()
-            fill_odometry(odom, BaseSample(st.p_B, st.rho, st.v_B, st.omega, self.settings.node.world_frame,
+            fill_odometry(odom, BaseSample(p_B, rho, v_B, omega, self.settings.node.world_frame,
                                            self.settings.node.base_frame, t_ns))
         self.js_pub.publish(js)
         self.odom_pub.publish(odom)
@@ -182,8 +256,12 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as e:            # a parameter that cannot work: one line, not a traceback
+        print(e, file=sys.stderr)
+        return 2
     finally:
         if node is not None:
+            node.write_physics_summary()
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -16,6 +16,7 @@ OUTPUT_TOPICS = {
     "dcc_planner/left_foot_wrench": WrenchStamped, "dcc_planner/right_foot_wrench": WrenchStamped,
     "dcc_planner/footsteps": PoseArray, "dcc_planner/com_trajectory": Path,
     "dcc_planner/markers": MarkerArray, "dcc_planner/base_trajectory": MultiDOFJointTrajectory,
+    "dcc_planner/centroidal_momentum": Float64MultiArray,
     "dcc_planner/status": DiagnosticArray}
 
 

@@ -5,13 +5,13 @@ base, joints and their velocities, the forces carried over from the previous pla
 does from an estimate), then the controller tracks the plan's first ``walk.advance_knots``
 intervals at the simulation's rate. The simulation waits for each plan: simulated time does not
 pass while the planner solves, so a planner slower than real time is not a fall, and the loop
-reports how much slower it was.
+reports how much slower it was. The simulated robot (MuJoCo, the controller and the reference
+of its newest plan) is a SimulatedRobot, which the mock robot with physics drives from the node's
+messages in the same way.
 
-Between two knots the references are the plan's forward-Euler line (37) of every state: joints,
-base, CoM, forces and contact points linear (as the plan check reads them), joint velocities the
-interval's controls. A foot is in stance while the plan's foot is on the ground (all its points
-within ``STANCE_HEIGHT``), else it swings,
-tracked to the plan's sole placement, and carries no force.
+Between two knots the references are the plan's forward-Euler line (37) of every state
+(sim/plan_reference.py). A `log` (apps/sim.py's SimLog) receives the goal, every cycle's state and
+plan, and the simulated state, torques and ground forces every ``log_every`` control steps.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 from ..core.contact_state import feet_down, load_threshold
 from ..core.goal_monitor import GoalMonitor
@@ -30,10 +29,9 @@ from ..core.planning_core import PlanningCore
 from ..core.receding_horizon import Goal
 from ..core.settings import Settings
 from .physics_model import PhysicsModel
-from .whole_body_qp import WholeBodyQP, WholeBodyReference
+from .plan_reference import PlanReference
+from .whole_body_qp import WholeBodyQP
 
-STANCE_HEIGHT = 1e-3
-"""A planned foot whose points are all this close to the ground is in stance [m]."""
 ARMATURE = 0.01
 """The joints' rotor inertia [kg m^2], in the simulation and in the controller's model alike."""
 FALLEN = 0.8
@@ -65,85 +63,97 @@ class SimResult:
     steps_per_knot: int = 1          # control steps in one of the plan's intervals
 
 
-def reference_at(problem, robot, model, data, foot_frame_ids, X, U, points, k: int,
-                 sigma: float) -> WholeBodyReference:
-    """The controller's reference at time sigma (0-1) through interval k of a plan (X, U), whose
-    contact points at the knots are `points` (N+1, 3, n_c)."""
-    P = problem
-    x = X[k] + sigma * (X[k + 1] - X[k])
-    rho = P.X.get_np(x, "rho")
-    rho = rho / np.linalg.norm(rho)
-    s = P.X.get_np(x, "s")
-    joints, velocities = np.zeros(robot.n_joints), np.zeros(robot.n_joints)
-    joints[robot.joint_index], velocities[robot.joint_index] = s, P.U.get_np(U[k], "u_s")
-    q_ref = robot.pin_configuration(P.X.get_np(x, "p_B"), rho, s)
-    pin.framesForwardKinematics(model, data, q_ref)
-    forces = P.X.get_np(x, "f").copy()
-    points = points[k] + sigma * (points[k + 1] - points[k])      # on their line, (38)
-    stance, placement = {}, {}
-    for foot, idx in P.feet_index.items():
-        stance[foot] = bool(points[2, idx].max() < STANCE_HEIGHT)
-        if not stance[foot]:
-            forces[:, idx] = 0.0
-            placement[foot] = data.oMf[foot_frame_ids[foot]].copy()
-    return WholeBodyReference(joints=joints, joint_velocities=velocities, com=P.X.get_np(x, "com"),
-                              com_velocity=P.X.get_np(x, "h")[:3] / robot.mass, forces=forces, stance=stance,
-                              base_rotation=data.oMi[1].rotation.copy(), foot_placement=placement)
+class SimulatedRobot:
+    """The robot in MuJoCo, standing, with its whole-body QP controller tracking plans (PlanData),
+    and the record of every control step."""
+
+    def __init__(self, robot, log=None, log_every: int = 10, t0_ns: int = 1_000_000_000):
+        self.robot = robot
+        self.sim = PhysicsModel(robot, armature=ARMATURE)
+        self.wbc = WholeBodyQP(robot, armature=ARMATURE)
+        self.reference = PlanReference(robot, self.wbc)
+        q0 = robot.standing_configuration()
+        self.sim.set_state(q0)
+        self.h = float(self.sim.model.opt.timestep)
+        self.result = SimResult(standing_height=float(q0[2]))
+        self.t = 0.0                     # simulated time from the start [s]
+        self.log, self.log_every, self.t0_ns = log, log_every, t0_ns
+        self._steps = 0
+
+    def estimate(self):
+        """(p_B, rho (w, x, y, z), s, v_B, omega (base frame), s_dot) now, as an estimator gives them."""
+        q, v = self.sim.state()
+        p_B, rho, s = self.robot.planner_state(q)
+        return p_B, rho, s, v[:3], v[3:6], v[6:][self.robot.joint_index]
+
+    def track(self, plan, duration: float) -> None:
+        """`duration` seconds of simulated time tracking `plan` from its stamp (now)."""
+        sim, wbc, feet = self.sim, self.wbc, self.wbc.feet_index
+        for j in range(int(round(duration / self.h))):
+            ref = self.reference.at(plan, j * self.h)
+            qs, vs = sim.state()
+            tau, _ = wbc.torques(qs, vs, ref)
+            sim.data.ctrl[:] = tau
+            mujoco.mj_step(sim.model, sim.data)
+            qs, vs = sim.state()
+            F = sim.sole_contact_forces()
+            self.t += self.h
+            self._steps += 1
+            if self.log is not None and self._steps % self.log_every == 0:
+                self.log.physics(self.t0_ns + int(round(self.t * 1e9)), qs, vs, tau, F)
+            self.result.records.append(SimRecord(
+                t=self.t, base=qs[:3].copy(), com=sim.com(),
+                com_ref=ref.com.copy(), joints_error=float(np.sqrt(np.mean((qs[7:] - ref.joints) ** 2))),
+                normal_planned={f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()},
+                normal_simulated={f: float(F[f][2]) for f in F}, stance=dict(ref.stance),
+                corners=sim.sole_corners()))
+            if qs[2] < FALLEN * self.result.standing_height and self.result.fell_at is None:
+                self.result.fell_at = self.t
+
+    @property
+    def base_height_ratio(self) -> float:
+        return float(self.sim.data.qpos[2]) / self.result.standing_height
 
 
-def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> tuple[SimResult, PlanningCore, PhysicsModel]:
-    """The closed loop from standing towards `goal`, at most `max_cycles` planning cycles."""
-    core = PlanningCore(settings)
+def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log=None,
+            log_every: int = 10, core: PlanningCore | None = None) -> tuple[SimResult, PlanningCore, PhysicsModel]:
+    """The closed loop from standing towards `goal`, at most `max_cycles` planning cycles.
+
+    `log`, if given, has ``goal(goal, stamp_ns)``, ``cycle(chi, plan, holding)`` and
+    ``physics(stamp_ns, q, v, tau, sole_forces)`` (q, v Pinocchio's, sole_forces the ground's force
+    on each sole box, world). `core` is a planning core of `settings` to reuse."""
+    core = core or PlanningCore(settings)
     P, planner = core.problem, core.planner
     robot = P.robot
-    sim = PhysicsModel(robot, armature=ARMATURE)
-    wbc = WholeBodyQP(robot, armature=ARMATURE)
-    q0 = robot.standing_configuration()
-    sim.set_state(q0)
-    ref_data = wbc.model.createData()
-    steps = int(round(P.dt / sim.model.opt.timestep))
+    t0_ns = 1_000_000_000       # the log's time starts at 1 s, as walk's
+    body = SimulatedRobot(robot, log, log_every, t0_ns)
+    result = body.result
+    result.steps_per_knot = int(round(P.dt / body.h))
     advance = settings.walk.advance_knots
-    result = SimResult(standing_height=float(q0[2]), steps_per_knot=steps)
-    plan_X, t = None, 0.0
     monitor = GoalMonitor(settings.walk)
+    if log is not None:
+        log.goal(goal, t0_ns)
+    plan_X = None
     for cycle in range(max_cycles):
-        q, v = sim.state()
-        p_B, rho, s = robot.planner_state(q)
         forces = forces_at(P, plan_X, P.dt * advance) if plan_X is not None else None
-        chi = state_from_estimate(P, p_B, rho, s, v[:3], v[3:6], v[6:][robot.joint_index], forces)
+        chi = state_from_estimate(P, *body.estimate(), forces)
         t0 = time.perf_counter()
-        r = core.advance(chi, goal, 1_000_000_000 + int(round(t * 1e9)))
+        r = core.advance(chi, goal, t0_ns + int(round(body.t * 1e9)))
         solve_wall = time.perf_counter() - t0
-        plan_X, plan_points = r.X, P.points(r.X)
+        plan_X = r.X
+        if log is not None:
+            log.cycle(chi, r.plan, holding=r.info["mode"] == "standing")
         dist, yaw = planner.goal_errors(chi, goal)
-        for k in range(advance):
-            for i in range(steps):
-                ref = reference_at(P, robot, wbc.model, ref_data, wbc.foot_frame_ids, r.X, r.U, plan_points, k,
-                                   i / steps)
-                qs, vs = sim.state()
-                tau, _ = wbc.torques(qs, vs, ref)
-                sim.data.ctrl[:] = tau
-                mujoco.mj_step(sim.model, sim.data)
-                qs, _ = sim.state()
-                F = sim.sole_contact_forces()
-                result.records.append(SimRecord(
-                    t=t + (k * steps + i + 1) * sim.model.opt.timestep, base=qs[:3].copy(), com=sim.com(),
-                    com_ref=ref.com.copy(), joints_error=float(np.sqrt(np.mean((qs[7:] - ref.joints) ** 2))),
-                    normal_planned={f: float(ref.forces[2, idx].sum()) for f, idx in P.feet_index.items()},
-                    normal_simulated={f: float(F[f][2]) for f in F}, stance=dict(ref.stance),
-                    corners=sim.sole_corners()))
-                if qs[2] < FALLEN * q0[2] and result.fell_at is None:
-                    result.fell_at = result.records[-1].t
-        t += advance * P.dt
+        body.track(r.plan, advance * P.dt)
         rec = result.records[-1]
-        info = {"cycle": cycle, "t": round(t, 3), "status": r.solution.status, "mode": r.info["mode"],
+        info = {"cycle": cycle, "t": round(body.t, 3), "status": r.solution.status, "mode": r.info["mode"],
                 "success": bool(r.info["success"]), "iterations": int(r.solution.iterations),
                 "solve_s": round(solve_wall, 3), "distance_m": round(dist, 4), "yaw_error_rad": round(yaw, 4),
-                "base_height_ratio": round(float(rec.base[2] / q0[2]), 4),
+                "base_height_ratio": round(body.base_height_ratio, 4),
                 "max_complementarity_residual": r.check.max_complementarity_residual,
                 "max_com_consistency_error": r.check.max_com_consistency_error}
         result.cycles.append(info)
-        progress(f"sim cycle {cycle:3d}  t {t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "
+        progress(f"sim cycle {cycle:3d}  t {body.t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "
                  f"distance {dist:.3f} m  base {info['base_height_ratio'] * 100:.0f} % of standing  "
                  f"normal force L {rec.normal_simulated['left']:5.0f} R {rec.normal_simulated['right']:5.0f} N "
                  f"(planned {rec.normal_planned['left']:5.0f} {rec.normal_planned['right']:5.0f})")
@@ -154,4 +164,4 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print) -> 
         if monitor.update(dist, yaw, down):
             result.reached = True
             break
-    return result, core, sim
+    return result, core, body.sim

@@ -40,6 +40,8 @@ class WholeBodyGains:
     com_weight: float = 100.0
     com_kp: float = 100.0
     com_kd: float = 20.0
+    momentum_weight: float = 10.0
+    momentum_kp: float = 20.0
     base_weight: float = 10.0
     base_kp: float = 100.0
     base_kd: float = 20.0
@@ -73,6 +75,8 @@ class WholeBodyReference:
     joint_accelerations: np.ndarray | None = None
     foot_placement: dict = field(default_factory=dict)
     foot_velocity: dict = field(default_factory=dict)
+    angular_momentum: np.ndarray | None = None       # about the CoM, world [kg m^2/s]
+    angular_momentum_rate: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 class WholeBodyQP:
@@ -119,6 +123,9 @@ class WholeBodyQP:
         M = np.triu(d.M) + np.triu(d.M, 1).T
         h = d.nle.copy()
         J_com = d.Jcom.copy()
+        if ref.angular_momentum is not None:
+            dAg = pin.computeCentroidalMapTimeVariation(m, d, q, v)
+            A_ang, drift_ang, L = d.Ag[3:].copy(), dAg[3:] @ v, d.hg.angular.copy()
         pin.forwardKinematics(m, d, q, v, np.zeros(nv))     # drift accelerations (a = 0)
         pin.updateFramePlacements(m, d)
         pin.centerOfMass(m, d, q, v, np.zeros(nv))
@@ -167,6 +174,9 @@ class WholeBodyQP:
 
         a_com = ref.com_acceleration + g.com_kp * (ref.com - com) + g.com_kd * (ref.com_velocity - com_vel)
         task(np.hstack([J_com, np.zeros((3, 3 * nc))]), a_com - com_drift, g.com_weight)
+        if ref.angular_momentum is not None:     # the centroidal angular momentum: A_ang a + A'_ang v = L'
+            L_rate = ref.angular_momentum_rate + g.momentum_kp * (ref.angular_momentum - L)
+            task(np.hstack([A_ang, np.zeros((3, 3 * nc))]), L_rate - drift_ang, g.momentum_weight)
         R = d.oMi[1].rotation
         omega = v[3:6]
         a_rot = g.base_kp * pin.log3(R.T @ ref.base_rotation) - g.base_kd * omega

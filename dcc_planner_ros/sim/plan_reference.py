@@ -1,0 +1,84 @@
+"""The whole-body controller's reference at any instant of a plan (a PlanData).
+
+Between two knots every reference is on the plan's forward-Euler line (37): joints, base, CoM,
+forces and contact points linear (as the plan check reads them), the joint velocities the
+interval's controls, the CoM's velocity its line's slope (h / m of the interval's first knot, (40)).
+A foot is in stance while all its planned points are within ``STANCE_HEIGHT`` of the ground; else
+it swings, tracked to the plan's sole placement (forward kinematics of the reference joints), and
+carries no force.
+
+The same reference serves ``dcc-planner sim`` (a PlanData from the planner) and the mock robot
+with physics (a PlanData rebuilt from the node's messages by msg_conversion).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..core.plan_data import PlanData
+from ..core.robot_model import RobotModel
+from .whole_body_qp import WholeBodyQP, WholeBodyReference
+
+STANCE_HEIGHT = 1e-3
+"""A planned foot whose points are all this close to the ground is in stance [m]."""
+
+
+class PlanReference:
+    """References of the controller `wbc` (its model, sole frames and feet) from plans of `robot`."""
+
+    def __init__(self, robot: RobotModel, wbc: WholeBodyQP, velocities: str = "interpolated"):
+        self.robot, self.wbc = robot, wbc
+        self.velocities = velocities
+        self.data = wbc.model.createData()
+        self._order: dict[tuple, np.ndarray] = {}
+
+    def _order_of(self, names: list, wanted: list, what: str) -> np.ndarray:
+        """The plan's columns of `names` in the order `wanted` (the robot's joints or points)."""
+        key = (what, tuple(names))
+        if key not in self._order:
+            missing = [j for j in wanted if j not in names]
+            if missing:
+                raise ValueError(f"the plan has no {what} {', '.join(missing)}")
+            self._order[key] = np.array([names.index(j) for j in wanted])
+        return self._order[key]
+
+    def at(self, plan: PlanData, t: float) -> WholeBodyReference:
+        """The reference `t` seconds after the plan's stamp (held at its last knot past the horizon)."""
+        K = len(plan.t)
+        dt = float(plan.t[1] - plan.t[0])
+        k = int(np.clip(np.floor(t / dt + 1e-9), 0, K - 2))
+        sigma = float(np.clip(t / dt - k, 0.0, 1.0))
+
+        def line(a):
+            return a[k] + sigma * (a[k + 1] - a[k])
+
+        robot = self.robot
+        cols = self._order_of(plan.joint_names, robot.joint_names, "joint")
+        points_cols = self._order_of(plan.contact_names, [cp.name for cp in robot.contact_points], "contact point")
+        s = line(plan.joint_positions)[cols]
+        joints, velocities = np.zeros(robot.n_joints), np.zeros(robot.n_joints)
+        u = plan.joint_velocities[k] if self.velocities == "interval" else line(plan.joint_velocities)
+        joints[robot.joint_index], velocities[robot.joint_index] = s, u[cols]
+        rho = line(plan.base_quaternions)
+        q_ref = robot.pin_configuration(line(plan.base_positions), rho / np.linalg.norm(rho), s)
+        model, data = self.wbc.model, self.data
+        pin.framesForwardKinematics(model, data, q_ref)
+        points = line(plan.contact_positions)[points_cols]          # (n_c, 3), on their line (38)
+        forces = line(plan.contact_forces)[points_cols].T.copy()    # (3, n_c)
+        stance, placement = {}, {}
+        for foot, idx in self.wbc.feet_index.items():
+            stance[foot] = bool(points[idx, 2].max() < STANCE_HEIGHT)
+            if not stance[foot]:
+                forces[:, idx] = 0.0
+                placement[foot] = data.oMf[self.wbc.foot_frame_ids[foot]].copy()
+        extra = {}
+        if plan.momentum is not None and self.velocities != "interval":
+            h, h_rate, m = line(plan.momentum), (plan.momentum[k + 1] - plan.momentum[k]) / dt, robot.mass
+            extra = dict(com_velocity=h[:3] / m, com_acceleration=h_rate[:3] / m,
+                         angular_momentum=h[3:], angular_momentum_rate=h_rate[3:])
+        else:
+            extra = dict(com_velocity=(plan.com[k + 1] - plan.com[k]) / dt)
+        return WholeBodyReference(joints=joints, joint_velocities=velocities, com=line(plan.com), forces=forces,
+                                  stance=stance, base_rotation=data.oMi[1].rotation.copy(),
+                                  foot_placement=placement, **extra)
