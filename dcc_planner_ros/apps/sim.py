@@ -85,13 +85,22 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, lo
     }
 
 
-def plot(result, path: Path) -> None:
+def skeleton(model, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The robot at q as segments from each joint to its parent's (world), by Pinocchio's kinematics."""
+    import pinocchio as pin
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    return [(data.oMi[model.parents[i]].translation.copy(), data.oMi[i].translation.copy())
+            for i in range(2, model.njoints)]
+
+
+def plot(result, path: Path, model=None, snapshots: int = 6) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     recs = result.records
     t = np.array([r.t for r in recs])
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    fig, ax = plt.subplots(1, 4 if model is not None else 3, figsize=(20 if model is not None else 15, 4.5))
     com, ref = np.array([r.com for r in recs]), np.array([r.com_ref for r in recs])
     ax[0].plot(ref[:, 0], ref[:, 1], "k--", lw=1, label="CoM planned")
     ax[0].plot(com[:, 0], com[:, 1], "k", lw=1.5, label="CoM simulated")
@@ -109,6 +118,20 @@ def plot(result, path: Path) -> None:
     ax[1].legend(fontsize=7)
     ax[2].plot(t, [r.base[2] for r in recs])
     ax[2].set(xlabel="t [s]", ylabel="base height [m]", title="base height")
+    if model is not None and recs:
+        # snapshots from the side, drawn from the simulated joints; later ones darker
+        picks = np.linspace(0, len(recs) - 1, snapshots).round().astype(int)
+        for n, i in enumerate(picks):
+            shade = 0.75 * (1 - n / max(len(picks) - 1, 1))
+            for a, b in skeleton(model, recs[i].q):
+                ax[3].plot([a[0], b[0]], [a[2], b[2]], color=str(shade), lw=1.2)
+            for foot, colour in (("left", "tab:blue"), ("right", "tab:red")):
+                c = recs[i].corners[foot]
+                ax[3].plot(c[:, 0], c[:, 2], ".", color=colour, ms=3)
+            ax[3].annotate(f"{recs[i].t:.1f} s", (recs[i].base[0], recs[i].base[2] + 0.12), fontsize=7, ha="center")
+        ax[3].axhline(0.0, color="k", lw=0.8)
+        ax[3].set(xlabel="x [m]", ylabel="z [m]", title="snapshots from the side (simulated)")
+        ax[3].axis("equal")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -126,5 +149,5 @@ def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=pri
     summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep),
                         settings.walk.advance_knots * settings.horizon.dt, str(out / "sim.mcap"))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot(result, out / "sim.png")
+    plot(result, out / "sim.png", sim.robot.model)
     return summary

@@ -51,6 +51,7 @@ class SimRecord:
     normal_simulated: dict
     stance: dict
     corners: dict        # each sole box's bottom corners (4, 3), world
+    q: np.ndarray | None = None     # the simulated configuration (Pinocchio's), for snapshots
 
 
 @dataclass
@@ -106,7 +107,7 @@ class SimulatedRobot:
                 com_ref=ref.com.copy(), joints_error=float(np.sqrt(np.mean((qs[7:] - ref.joints) ** 2))),
                 normal_planned={f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()},
                 normal_simulated={f: float(F[f][2]) for f in F}, stance=dict(ref.stance),
-                corners=sim.sole_corners()))
+                corners=sim.sole_corners(), q=qs.copy()))
             if qs[2] < FALLEN * self.result.standing_height and self.result.fell_at is None:
                 self.result.fell_at = self.t
 
