@@ -74,11 +74,13 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     time (`forces`), or the standing distribution. A contact point within `contact_height`
     of the ground that carries force is put on it: an estimate's millimetre of error would
     otherwise leave the point carrying force in the air, where the DCC of the first interval
-    (eq. 14) allows no force; a point higher up carries none. Contact points that are states
-    are moved down; contact points of the joints (settings.contact.points: kinematic) come
-    down with the base, by the mean height of the points put down, where it is farther than
-    ON_GROUND from the ground: above it, or below it (a simulator's soft contact lets a loaded sole
-    sink a few tenths of a millimetre, and a point below the ground breaks (52) at the first knot).
+    (eq. 14) allows no force, or below the ground (52); a point higher up carries none. Contact
+    points that are states are moved down; contact points of the joints (settings.contact.points:
+    kinematic) are put on the ground by the least change of the base's height and the joints
+    (put_on_ground), where one is farther than ON_GROUND from it. A sole on a compliant ground
+    sinks and rolls with its centre of pressure (measured in MuJoCo: 0.1-0.4 mm), which leaves
+    some loaded points below the ground and some above, and no feasible first interval: a
+    loaded foot does not move, so it cannot flatten itself.
     """
     nu = np.concatenate([v_B, omega_B, s_dot])
     p_B, rho_B, s = (np.asarray(v, float) for v in (p_B, rho_B, s))
@@ -88,8 +90,8 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     carrying = f[2] > 0.0
     down = carrying & (p[2] <= contact_height)
     f[:, carrying & ~down] = 0.0
-    if problem.kinematic_points and down.any() and abs(p[2, down].mean()) > ON_GROUND:
-        p_B = p_B - np.array([0.0, 0.0, p[2, down].mean()])
+    if problem.kinematic_points and down.any() and np.abs(p[2, down]).max() > ON_GROUND:
+        p_B, s = put_on_ground(problem, p_B, rho_B, s, down)
         return state_from_configuration(problem, p_B, rho_B, s, nu, f)
     X.set_np(chi, "f", f)
     if problem.kinematic_points:
@@ -98,6 +100,22 @@ def state_from_estimate(problem: DCCProblem, p_B, rho_B, s, v_B, omega_B, s_dot,
     p[2] = np.maximum(p[2], 0.0)                                                          # (52)
     X.set_np(chi, "p", p)
     return chi
+
+
+def put_on_ground(problem: DCCProblem, p_B, rho_B, s, down: np.ndarray, steps: int = 3):
+    """(p_B, s) with the contact points `down` at height 0: the least-squares change of the base's
+    height and the joints (Gauss-Newton, minimum norm), the base's orientation and x, y kept."""
+    p_B, s = p_B.copy(), s.copy()
+    for _ in range(steps):
+        z, dz_ds = (np.asarray(v) for v in problem.sym.contact_heights_jacobian(p_B, rho_B, s))
+        z = z.ravel()[down]
+        if np.abs(z).max() <= 1e-3 * ON_GROUND:
+            break
+        J = np.hstack([np.ones((int(down.sum()), 1)), dz_ds[down]])       # d z / d (p_B,z, s)
+        step = -np.linalg.lstsq(J, z, rcond=None)[0]
+        p_B[2] += step[0]
+        s = s + step[1:]
+    return p_B, s
 
 
 def forces_at(problem: DCCProblem, X_plan: np.ndarray, t: float) -> np.ndarray:

@@ -201,6 +201,13 @@ class SymbolicModel:
                            [self.contact_points_expr], ["p_B", "rho_B", "s"], ["p"])
 
     @cached_property
+    def contact_heights_jacobian(self) -> ca.Function:
+        """The contact points' heights (n_c) and their Jacobian (n_c x n) in the joints s."""
+        z = self.contact_points_expr[2, :].T
+        return ca.Function("contact_heights_jacobian", [self.p_B, self.rho_B, self.s], [z, ca.jacobian(z, self.s)],
+                           ["p_B", "rho_B", "s"], ["z", "dz_ds"])
+
+    @cached_property
     def frame_rotation(self) -> ca.Function:
         """Rotation of the orientation-task frame (eq. 62)."""
         _, R = self.frame_expr(self.robot.settings.orientation_frame)

@@ -34,6 +34,14 @@ MIN_INERTIA = 1e-6
 """Lower bound on each body's principal inertias [kg m^2] (links the URDF gives none)."""
 SOLE_THICKNESS = 0.01
 """Height of each foot's collision box [m], above the sole plane (its bottom face is the sole)."""
+SOLE_TIME_CONSTANT = 0.004
+"""The sole contacts' stiffness as MuJoCo's solref time constant [s], critically damped (MuJoCo's
+default is 0.02): four control steps. At the default a loaded sole sank 0.4 mm and rolled 0.2 mm
+across its length with its centre of pressure, leaving loaded points below and above the ground,
+an estimate from which the planner's first interval has no feasible plan (docs/design.md)."""
+SOLE_IMPEDANCE = [0.99, 0.999, 0.001, 0.5, 2.0]
+"""The sole contacts' solimp (MuJoCo's default starts at 0.9, 0.95): with SOLE_TIME_CONSTANT, a
+standing iCub's soles sink 0.09-0.1 mm and roll 0.01 mm across their length."""
 
 
 def bounded_inertias(model: pin.Model) -> pin.Model:
@@ -113,7 +121,7 @@ class PhysicsModel:
             bodies[f.parentJoint].add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
                                            size=[s.foot_length / 2, s.foot_width / 2, SOLE_THICKNESS / 2],
                                            pos=centre.translation, quat=quat_from_rotation(centre.rotation),
-                                           friction=[mu, 0.005, 0.0001])
+                                           friction=[mu, 0.005, 0.0001], solref=[SOLE_TIME_CONSTANT, 1.0], solimp=SOLE_IMPEDANCE)
             self.sole_geoms[foot] = name
         self.spec = spec
         self.model = spec.compile()

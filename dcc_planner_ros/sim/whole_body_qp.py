@@ -35,17 +35,23 @@ LOCAL = pin.ReferenceFrame.LOCAL
 
 @dataclass
 class WholeBodyGains:
-    """Task weights and feedback gains of the controller."""
+    """Task weights and feedback gains of the controller.
+
+    The base's orientation and the posture weigh 100 and 10 (measured over the 1 m walk's first
+    10 cycles against 10 and 1: the warm solves from the simulated states took 2429 iterations in
+    all instead of 4138, the joints departed from the plans' predictions by 0.086 rad on average
+    instead of 0.105). CoM gains of 20 and 5 instead of 100 and 20 let a standing iCub's base
+    drift 4.5 cm in 5 s."""
 
     com_weight: float = 100.0
     com_kp: float = 100.0
     com_kd: float = 20.0
     momentum_weight: float = 10.0
     momentum_kp: float = 20.0
-    base_weight: float = 10.0
+    base_weight: float = 100.0
     base_kp: float = 100.0
     base_kd: float = 20.0
-    posture_weight: float = 1.0
+    posture_weight: float = 10.0
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     force_weight: float = 1e-3
