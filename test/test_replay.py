@@ -38,16 +38,16 @@ def _sqlite_copy(src: Path, dst: Path, rename: dict) -> None:
 
 
 def test_the_bag_replays_to_identical_plans_from_mcap_and_from_a_sqlite3_folder(tmp_path):
+    # two replays in two processes, of the same recording in two storage formats, give the same
+    # plans: the replay is deterministic and reads both formats alike
     first = _replay(BAG, tmp_path / "a.mcap")
-    second = _replay(BAG, tmp_path / "b.mcap")
-    assert first == second
     rename = {"joint_states": "/robot/joint_states", "odom": "/robot/odom", "goal_pose": "/goal"}
     folder = tmp_path / "bag_sqlite"
     _sqlite_copy(BAG, folder, rename)
     assert (folder / "metadata.yaml").exists()
-    third = _replay(folder, tmp_path / "c.mcap", "--topic", "joint_states:=/robot/joint_states",
+    second = _replay(folder, tmp_path / "c.mcap", "--topic", "joint_states:=/robot/joint_states",
                     "--topic", "odom:=/robot/odom", "--topic", "goal_pose:=/goal")
-    assert third == first
+    assert second == first
     # the replay's output: inputs as recorded and one plan per cycle, in both readers
     with AnyReader([tmp_path / "a.mcap"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
