@@ -16,12 +16,16 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
 
 
-def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
+@pytest.mark.parametrize("physics", [False, True], ids=["kinematic", "physics"])
+def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path, physics):
+    """With --physics the mock robot is the MuJoCo robot, its controller tracking the plans it reads
+    back from the node's messages: it stands on, carrying the planned forces."""
     domain = random.randint(100, 200)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
     out = tmp_path / "run"
     demo = subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", "demo", "--max-cycles", "2",
-                             "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                             "--out", str(out), *(["--physics"] if physics else [])], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     probe = rclpy.create_node("listener", context=ctx)
@@ -49,6 +53,14 @@ def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path):
                 "failed_solves", "touchdowns", "max_complementarity_residual", "max_com_consistency_error", "log"):
         assert key in summary
     assert (out / "demo.png").stat().st_size > 10_000
+    if physics:
+        ph = summary["physics"]
+        assert ph is not None, text[-2000:]
+        assert ph["sim_time_s"] >= 0.2 - 1e-9 and ph["fell"] is False and ph["min_base_height_ratio"] > 0.9
+        assert max(ph["tracking"]["normal_force_rms_of_weight"].values()) < 0.15
+        assert ph["stance_slip_max_m"] < 0.01
+    else:
+        assert "physics" not in summary
     with open(out / "demo.mcap", "rb") as f:
         from mcap.reader import make_reader
         assert make_reader(f).get_summary().statistics.message_count > 0
