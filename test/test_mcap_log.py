@@ -1,7 +1,6 @@
 """The MCAP log: rosbag2-compatible files read back by rosbags and the indexed mcap reader; a killed
 writer's file recovered with at most the last second lost; the walk's log."""
 
-import json
 import signal
 import subprocess
 import sys
@@ -9,12 +8,11 @@ import textwrap
 import time
 from pathlib import Path
 
-import numpy as np
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from dcc_planner_ros.ros.mcap_log import McapLog, recover
+from dcc_planner_ros.ros.mcap_log import McapLog
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 

@@ -8,7 +8,6 @@ from dcc_planner_ros.core.ocp import GRAVITY, DCCProblem
 from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
 from dcc_planner_ros.core.planner_state import standing_state
 from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner
-from dcc_planner_ros.core.settings import load_robot_settings
 
 REBUILD = "rebuild them with `dcc-planner plans --robot {robot}` (the problem changed)"
 

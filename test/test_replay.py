@@ -1,7 +1,6 @@
 """Offline replay of the bag in bags/: the same plans every time, from the plain .mcap and from a
 rosbag2 folder (sqlite3 storage, other topic names) alike; the output read back."""
 
-import json
 import subprocess
 import sys
 from pathlib import Path
