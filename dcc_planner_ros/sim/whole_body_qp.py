@@ -227,12 +227,20 @@ class WholeBodyQP:
         return np.clip(tau, -self.torque_limit, self.torque_limit), f.reshape(nc, 3).T
 
     def standing_reference(self, q: np.ndarray) -> WholeBodyReference:
-        """Standing still at q: its joints and CoM, the weight shared by all points."""
+        """Standing still at q: its joints and CoM, the weight on the points nearest to equal shares
+        with no moment about the CoM (as the planner's standing forces, eq. 39 with h' = 0)."""
         m, d = self.model, self.data
-        com = pin.centerOfMass(m, d, q)
-        weight = -self.robot.mass * GRAVITY
-        forces = np.repeat((weight / self.nc)[:, None], self.nc, axis=1)
+        com = pin.centerOfMass(m, d, q).copy()
         pin.framesForwardKinematics(m, d, q)
-        return WholeBodyReference(joints=q[7:].copy(), joint_velocities=np.zeros(self.n), com=com.copy(),
-                                  com_velocity=np.zeros(3), forces=forces, stance={"left": True, "right": True},
-                                  base_rotation=d.oMi[1].rotation.copy())
+        points = np.array([d.oMf[fid].translation for fid in self.corner_frames])       # (n_c, 3)
+        weight = -self.robot.mass * GRAVITY
+        A = np.zeros((6, 3 * self.nc))
+        for i, p in enumerate(points):
+            A[0:3, 3 * i:3 * i + 3] = np.eye(3)
+            A[3:6, 3 * i:3 * i + 3] = pin.skew(p - com)
+        b = np.concatenate([weight, np.zeros(3)])
+        f0 = np.tile(weight / self.nc, self.nc)
+        f = f0 + np.linalg.lstsq(A, b - A @ f0, rcond=None)[0]
+        return WholeBodyReference(joints=q[7:].copy(), joint_velocities=np.zeros(self.n), com=com,
+                                  com_velocity=np.zeros(3), forces=f.reshape(self.nc, 3).T,
+                                  stance={"left": True, "right": True}, base_rotation=d.oMi[1].rotation.copy())
