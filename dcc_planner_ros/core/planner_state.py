@@ -20,11 +20,17 @@ ON_GROUND = 1e-4
 
 
 def standing_forces(problem: DCCProblem, points: np.ndarray, com: np.ndarray) -> np.ndarray:
-    """Contact forces (3, n_c) that balance gravity with no moment about the CoM, nearest to equal shares.
+    """Contact forces (3, n_c) that balance the robot's weight standing (balanced_forces)."""
+    return balanced_forces(points, com, problem.robot.mass)
+
+
+def balanced_forces(points: np.ndarray, com: np.ndarray, m: float) -> np.ndarray:
+    """Contact forces (3, n_c) at `points` (3, n_c) that balance the gravity of a mass m [kg] with no
+    moment about the CoM, nearest to equal shares.
 
     min sum |f_i - m|g|/n_c e3|^2  s.t.  sum f_i = -m g,  sum (p_i - x) x f_i = 0   (eq. 39 with h' = 0)
     """
-    nc, m = points.shape[1], problem.robot.mass
+    nc = points.shape[1]
     A = np.zeros((6, 3 * nc))
     for i in range(nc):
         A[0:3, 3 * i:3 * i + 3] = np.eye(3)

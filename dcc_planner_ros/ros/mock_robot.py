@@ -110,8 +110,9 @@ class MockRobot(Node):
             if self.lockstep <= 0:
                 raise ValueError("mock robot: physics needs lockstep > 0 (the simulation waits for each plan)")
             from ..sim.closed_loop import SimulatedRobot
-            self.physics = SimulatedRobot(self.robot)
+            self.physics = SimulatedRobot(self.robot, self.settings.horizon.dt)
             self.messages: dict = {}        # the newest message of each plan topic since the last window
+            self._fell_said = False
         self._lock = threading.Lock()
         self.js_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self.odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
@@ -134,22 +135,24 @@ class MockRobot(Node):
 
     # ------------------------------------------------------------------ references
     def _on_joints(self, msg: JointTrajectory) -> None:
+        if self.physics is not None:
+            return self._on_plan_part("joint_trajectory", msg)
         with self._lock:
             self.plan.joints = joint_trajectory_to_arrays(msg)
-        self._on_plan_part("joint_trajectory", msg)
+        self._maybe_advance()
 
     def _on_base(self, msg: MultiDOFJointTrajectory) -> None:
+        if self.physics is not None:
+            return self._on_plan_part("base_trajectory", msg)
         with self._lock:
             self.plan.base = base_trajectory_to_arrays(msg)
-        self._on_plan_part("base_trajectory", msg)
+        self._maybe_advance()
 
     def _on_plan_part(self, topic: str, msg) -> None:
-        if self.physics is not None:
-            with self._lock:
-                self.messages[topic] = msg
-            self._maybe_simulate()
-        else:
-            self._maybe_advance()
+        """Physics: keep the newest message of each plan topic and simulate once a cycle's are in."""
+        with self._lock:
+            self.messages[topic] = msg
+        self._maybe_simulate()
 
     def _maybe_simulate(self) -> None:
         """Physics: one cycle's six plan messages for the current state advance MuJoCo by a window."""
@@ -167,7 +170,7 @@ class MockRobot(Node):
             self.messages = {}
             self.physics.track(plan, self.lockstep)
             self.t_ns += int(round(self.lockstep * 1e9))
-            if self.physics.result.fell_at is not None and not getattr(self, "_fell_said", False):
+            if self.physics.result.fell_at is not None and not self._fell_said:
                 self._fell_said = True
                 self.get_logger().error(f"mock robot: fell at {self.physics.result.fell_at:.2f} s of simulated time")
         self._publish()
@@ -178,10 +181,8 @@ class MockRobot(Node):
             return
         import json
         from ..sim.physics_figures import physics_figures
-        result = self.physics.result
-        result.steps_per_knot = int(round(self.settings.horizon.dt / self.physics.h))
         with self._lock:
-            figures = physics_figures(result, self.robot)
+            figures = physics_figures(self.physics.result, self.robot)
         figures["sim_time_s"] = self.physics.t
         with open(path, "w") as f:
             json.dump(figures, f, indent=2)

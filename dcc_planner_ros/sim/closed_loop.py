@@ -68,7 +68,7 @@ class SimulatedRobot:
     """The robot in MuJoCo, standing, with its whole-body QP controller tracking plans (PlanData),
     and the record of every control step."""
 
-    def __init__(self, robot, log=None, log_every: int = 10, t0_ns: int = 1_000_000_000):
+    def __init__(self, robot, knot_dt: float, log=None, log_every: int = 10, t0_ns: int = 1_000_000_000):
         self.robot = robot
         self.sim = PhysicsModel(robot, armature=ARMATURE)
         self.wbc = WholeBodyQP(robot, armature=ARMATURE)
@@ -76,7 +76,7 @@ class SimulatedRobot:
         q0 = robot.standing_configuration()
         self.sim.set_state(q0)
         self.h = float(self.sim.model.opt.timestep)
-        self.result = SimResult(standing_height=float(q0[2]))
+        self.result = SimResult(standing_height=float(q0[2]), steps_per_knot=int(round(knot_dt / self.h)))
         self.t = 0.0                     # simulated time from the start [s]
         self.log, self.log_every, self.t0_ns = log, log_every, t0_ns
         self._steps = 0
@@ -127,9 +127,8 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
     P, planner = core.problem, core.planner
     robot = P.robot
     t0_ns = 1_000_000_000       # the log's time starts at 1 s, as walk's
-    body = SimulatedRobot(robot, log, log_every, t0_ns)
+    body = SimulatedRobot(robot, P.dt, log, log_every, t0_ns)
     result = body.result
-    result.steps_per_knot = int(round(P.dt / body.h))
     advance = settings.walk.advance_knots
     monitor = GoalMonitor(settings.walk)
     if log is not None:

@@ -1,9 +1,11 @@
 """The whole-body controller's reference at any instant of a plan (a PlanData).
 
 Between two knots every reference is on the plan's forward-Euler line (37): joints, base, CoM,
-forces and contact points linear (as the plan check reads them), the joint velocities the
-interval's controls, the CoM's velocity its line's slope (h / m of the interval's first knot, (40)).
-A foot is in stance while all its planned points are within ``STANCE_HEIGHT`` of the ground; else
+forces and contact points linear (as the plan check reads them), and the joint velocities and the
+centroidal momentum linear too, from one knot's to the next's, with the momentum's rate as the CoM's
+acceleration and the angular momentum's rate (39)-(40): tracking each interval's constant velocities
+brought the robot to a knot with the previous interval's momentum (docs/design.md, "Planning from
+the simulated state"). A plan without momentum gives the CoM line's slope as its velocity. A foot is in stance while all its planned points are within ``STANCE_HEIGHT`` of the ground; else
 it swings, tracked to the plan's sole placement (forward kinematics of the reference joints), and
 carries no force.
 
@@ -27,9 +29,8 @@ STANCE_HEIGHT = 1e-3
 class PlanReference:
     """References of the controller `wbc` (its model, sole frames and feet) from plans of `robot`."""
 
-    def __init__(self, robot: RobotModel, wbc: WholeBodyQP, velocities: str = "interpolated"):
+    def __init__(self, robot: RobotModel, wbc: WholeBodyQP):
         self.robot, self.wbc = robot, wbc
-        self.velocities = velocities
         self.data = wbc.model.createData()
         self._order: dict[tuple, np.ndarray] = {}
 
@@ -58,8 +59,7 @@ class PlanReference:
         points_cols = self._order_of(plan.contact_names, [cp.name for cp in robot.contact_points], "contact point")
         s = line(plan.joint_positions)[cols]
         joints, velocities = np.zeros(robot.n_joints), np.zeros(robot.n_joints)
-        u = plan.joint_velocities[k] if self.velocities == "interval" else line(plan.joint_velocities)
-        joints[robot.joint_index], velocities[robot.joint_index] = s, u[cols]
+        joints[robot.joint_index], velocities[robot.joint_index] = s, line(plan.joint_velocities)[cols]
         rho = line(plan.base_quaternions)
         q_ref = robot.pin_configuration(line(plan.base_positions), rho / np.linalg.norm(rho), s)
         model, data = self.wbc.model, self.data
@@ -72,8 +72,7 @@ class PlanReference:
             if not stance[foot]:
                 forces[:, idx] = 0.0
                 placement[foot] = data.oMf[self.wbc.foot_frame_ids[foot]].copy()
-        extra = {}
-        if plan.momentum is not None and self.velocities != "interval":
+        if plan.momentum is not None:
             h, h_rate, m = line(plan.momentum), (plan.momentum[k + 1] - plan.momentum[k]) / dt, robot.mass
             extra = dict(com_velocity=h[:3] / m, com_acceleration=h_rate[:3] / m,
                          angular_momentum=h[3:], angular_momentum_rate=h_rate[3:])

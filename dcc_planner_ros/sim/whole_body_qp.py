@@ -26,7 +26,8 @@ import numpy as np
 import pinocchio as pin
 from proxsuite import proxqp
 
-from ..core.robot_model import GRAVITY, RobotModel
+from ..core.planner_state import balanced_forces
+from ..core.robot_model import RobotModel
 from .physics_model import bounded_inertias
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -232,15 +233,7 @@ class WholeBodyQP:
         m, d = self.model, self.data
         com = pin.centerOfMass(m, d, q).copy()
         pin.framesForwardKinematics(m, d, q)
-        points = np.array([d.oMf[fid].translation for fid in self.corner_frames])       # (n_c, 3)
-        weight = -self.robot.mass * GRAVITY
-        A = np.zeros((6, 3 * self.nc))
-        for i, p in enumerate(points):
-            A[0:3, 3 * i:3 * i + 3] = np.eye(3)
-            A[3:6, 3 * i:3 * i + 3] = pin.skew(p - com)
-        b = np.concatenate([weight, np.zeros(3)])
-        f0 = np.tile(weight / self.nc, self.nc)
-        f = f0 + np.linalg.lstsq(A, b - A @ f0, rcond=None)[0]
+        points = np.array([d.oMf[fid].translation for fid in self.corner_frames]).T     # (3, n_c)
         return WholeBodyReference(joints=q[7:].copy(), joint_velocities=np.zeros(self.n), com=com,
-                                  com_velocity=np.zeros(3), forces=f.reshape(self.nc, 3).T,
+                                  com_velocity=np.zeros(3), forces=balanced_forces(points, com, self.robot.mass),
                                   stance={"left": True, "right": True}, base_rotation=d.oMi[1].rotation.copy())
