@@ -180,6 +180,19 @@ dcc_planner:
       rti_qp: piqp
       # after a failed warm solve and its retry: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
+    mode_search:
+      # when the walk stalls, also solve the cycle through the sliding-gate continuation and keep the cheaper plan that passes the checks
+      enabled: true
+      # cycles without progress towards the goal after which the search runs (and again after as many more)
+      stall_cycles: 5
+      # a fall of the distance to the goal that counts as progress [m]
+      progress: 0.01
+      # a fall of the yaw error that counts as progress [rad]
+      progress_yaw: 0.02
+      # the sliding gate of the seeded foot on the ground in the continuation (complementarity.foot_planar_dcc)
+      slide: 0.3
+      # the continuation's steps: the seeded foot's load, as a share of the weight m|g|, over which its gate falls by e, in each solve before the configured problem
+      slide_loads: [0.5, 0.2, 0.1]
     walk:
       # knots the horizon advances per cycle
       advance_knots: 2

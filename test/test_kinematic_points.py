@@ -163,3 +163,28 @@ def test_an_unloaded_foot_can_lift_and_move_a_loaded_one_cannot_lift(kinematic, 
     assert np.abs(g[:3]).max() < 1e-5, "the lifted foot slides under its twist control"
     assert 0.05 / gate <= P.u_ub[U.slices["u_foot"]][0]
     assert g[3] == pytest.approx(0.05, abs=1e-9), "the loaded right foot still may not"
+
+
+def test_the_sliding_gate_lets_an_unloaded_foot_slide_and_no_loaded_one(kinematic, standing_references):
+    """The mode search's continuation (complementarity.foot_planar_dcc, refs.slide): with the gate
+    relaxed, a foot on the ground that carries no load may slide under its twist control; the loaded
+    one still may not; with the gate at 0, as configured, neither may."""
+    import dataclasses
+
+    P = kinematic
+    X, U = P.X, P.U
+    chi = standing_state(P)
+    left, right = P.feet_index["left"], P.feet_index["right"]
+    points = P.points(chi)
+    com = X.get_np(chi, "com")
+    f = np.zeros((3, P.nc))
+    f[:, right] = standing_forces(P, points[:, right], com)      # the left foot down, unloaded
+    X.set_np(chi, "f", f)
+    slide = 0.3
+    u = np.zeros(P.nu)
+    U.set_np(u, "v_B", base_velocity(P, chi, [0.1, 0.0, 0.0]))   # both feet sliding 0.1 m/s forward
+    U.set_np(u, "u_foot", np.array([[0.1 / slide, 0.0, 0.0], [2.0, 0.0, 0.0]]).T)
+    for gate, (g_left, g_right) in ((slide, (0.0, 0.1)), (0.0, (0.1, 0.1))):
+        refs = dataclasses.replace(standing_references(P, chi), slide=(gate, 0.0), slide_load=14.0).vector()
+        g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.frame_weights[0])[0])
+        assert g[[0, 3]] == pytest.approx([g_left, g_right], abs=1e-6), f"slide {gate}"

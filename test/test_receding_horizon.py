@@ -231,3 +231,31 @@ def test_the_goal_counts_as_reached_after_settle_cycles_within_tolerance_on_both
     assert not any(monitor.update(*u) for u in updates)
     assert [monitor.update(near, 0.0, True) for _ in range(w.settle_cycles)][-2:] == [False, True]
     assert monitor.update(off, 0.0, True), "reached stays reached"
+
+
+def test_the_mode_search_runs_after_the_configured_cycles_without_progress(problem, icub_settings):
+    """The stall rule (receding_horizon._stalled): a cycle counts as progress when the distance to the
+    goal or the yaw error has fallen by mode_search.progress / progress_yaw from the best so far; after
+    stall_cycles cycles without, the search runs, and the count starts again once it has; never at the
+    goal."""
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    ms = icub_settings.mode_search
+    goal = Goal(0.0, 0.3, 0.0)
+    stalled = [planner._stalled(chi, goal) for _ in range(ms.stall_cycles + 1)]
+    assert stalled == [False] * ms.stall_cycles + [True], "the first call sets the best; then stall_cycles more"
+    planner._stalled_cycles = 0                      # what a search does
+    assert not planner._stalled(chi, goal)
+    # progress: the robot nearer the goal by more than mode_search.progress
+    moved = chi.copy()
+    X = problem.X
+    for key in ("p_B", "com"):
+        v = X.get_np(moved, key).copy()
+        v[1] += 2 * ms.progress
+        X.set_np(moved, key, v)
+    planner._stalled_cycles = ms.stall_cycles
+    assert not planner._stalled(moved, goal) and planner._stalled_cycles == 0
+    # at the goal itself the walk is not stalled, however long it stands
+    at_goal = Goal(*planner.centroid(chi), 0.0)
+    planner.reset()
+    assert not any(planner._stalled(chi, at_goal) for _ in range(2 * ms.stall_cycles))

@@ -184,9 +184,14 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
 
 
 SCENARIOS = {
-    # name: (robot, goal (x, y, yaw), settings changes): the walk issue's scenarios, one config
+    # name: (robot, goal (x, y, yaw), settings changes): the walk issues' scenarios (forward, and in
+    # every direction), one config
     "icub straight 1 m": ("icub", (1.0, 0.0, 0.0), {}),
     "icub to the left": ("icub", (0.0, 0.3, 0.0), {}),
+    "icub to the right": ("icub", (0.0, -0.3, 0.0), {}),
+    "icub backwards": ("icub", (-0.5, 0.0, 0.0), {}),
+    "icub turning in place": ("icub", (0.0, 0.0, 1.57), {}),
+    "icub diagonal with a turn": ("icub", (0.5, -0.3, -0.8), {}),
     "icub forward-left": ("icub", (0.3, 0.3, 0.0), {}),
     "icub turning": ("icub", (0.5, 0.2, 0.5), {}),
     "icub 0.5 m dcc/tanh": ("icub", (0.5, 0.0, 0.0), {}),
@@ -198,6 +203,7 @@ SCENARIOS = {
     "icub 0.5 m classical/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical",
                                                                "contact.planar": "relaxed"}),
     "talos 0.5 m": ("talos", (0.5, 0.0, 0.0), {}),
+    "talos to the side": ("talos", (0.0, 0.3, 0.0), {}),
 }
 
 
@@ -241,6 +247,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
                     "max_contact_product_N_m": summary["max_contact_product_N_m"],
                     "converged_plans": summary["converged_plans"],
+                    "mode_searches": summary["mode_searches"], "mode_searches_kept": summary["mode_searches_kept"],
                     "out": str(folder) if folder else None})
         if progress:
             progress(i + 1, len(names), name)
@@ -275,7 +282,10 @@ def format_table(result: dict) -> str:
                          f"{c['average_speed_m_s']:.3f} m/s  solve median {c['warm_cycle_s']['median']:.1f} s  "
                          f"complementarity {c['max_complementarity_residual']:.1e}  "
                          f"CoM {c['max_com_consistency_error']:.1e} m  "
-                         f"loaded slip {c['max_loaded_slip_speed_m_s']:.1e} m/s")
+                         f"loaded slip {c['max_loaded_slip_speed_m_s']:.1e} m/s  "
+                         f"h n^T f {c['max_contact_product_N_m']:.1e} N m  "
+                         f"yaw error {c['final_yaw_error_rad']:.3f} rad  "
+                         f"mode searches {c['mode_searches']} ({c['mode_searches_kept']} kept)")
         elif c["name"].startswith("solver"):
             if "error" in c:
                 lines.append(f"{c['robot']:6s} {c['name']:62s} error: {c['error']}")

@@ -92,6 +92,7 @@ class WalkRecord:
     plans: list = field(default_factory=list)
     success: list = field(default_factory=list)            # whether each cycle's solve converged
     attempts: list = field(default_factory=list)           # each cycle's solves, in order (receding_horizon)
+    mode_searches: list = field(default_factory=list)      # (cycle, what it found) of each mode search
 
 
 def plan_check_maxima(checks: list) -> dict:
@@ -256,6 +257,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.success.append(sol.success)
         rec.attempts.append(list(sol.extra.get("attempts", [])))
         rec.plans.append(sol.X)
+        if "mode_search" in sol.extra:
+            rec.mode_searches.append({"cycle": cycle, **sol.extra["mode_search"]})
         chi = robot.chi if holding else robot.follow(result.U, advance)
         t += advance * problem.dt
         dist, yaw_err = planner.goal_errors(chi, goal)
@@ -264,6 +267,11 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         rec.distance.append(dist)
         tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
             if "shift_iterations" in sol.extra else ""
+        if "mode_search" in sol.extra:
+            ms = sol.extra["mode_search"]
+            found = ", ".join(f"{foot} {'failed' if c is None else f'{c:.1f}'}" for foot, c in ms["found_cost"].items())
+            tail += f"  mode search: {found} against {ms['cost']:.1f}, " + \
+                (f"kept the {ms['kept']} foot's" if ms["kept"] else "not kept")
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
         if core.failures >= settings.node.max_consecutive_failures:
@@ -297,6 +305,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         # the first plan: from a shipped plan (plan_library) or the cold start, and what it took
         "first_plan_s": rec.solve_time_s[0] if rec.solve_time_s else None,
         "first_plan_attempts": rec.attempts[0] if rec.attempts else [],
+        # the stalled cycles' mode searches (receding_horizon._mode_search): how often, how often kept
+        "mode_searches": len(rec.mode_searches), "mode_searches_kept": sum(bool(m["kept"]) for m in rec.mode_searches),
+        "mode_search_cycles": rec.mode_searches,
     }
     if walk_log is not None:
         walk_log.close()

@@ -283,7 +283,8 @@ def lowest_point_weights(heights):
     return e / ca.sum1(e)
 
 
-def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, yaw_rate, radius: float, u_foot):
+def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, yaw_rate, radius: float, u_foot,
+                    foot_load=None, slide=0.0, load_scale=1.0):
     """The planar DCC (29)-(31) of one rigid foot, once per foot: (g, lower, upper), g = 0 (3 rows).
 
     Per point, (30)-(31) read p_i,xy' = tanh(k_t h_i) u_p,xy: a point on the ground does not slide.
@@ -294,10 +295,20 @@ def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, y
     on the ground (all h_i = 0) that is every point at rest in the plane, as (30)-(31) ask; on an
     edge it is both points of the edge at rest (the foot may roll about it); on one corner it also
     stops the foot yawing about that corner, which (30)-(31) would allow.
+
+    ``slide`` > 0 relaxes the gate the more, the less the foot carries: tanh(k_t h_low) + slide
+    exp(-F_z / load_scale), with F_z the foot's normal load (`foot_load`) [N]. A foot on the ground
+    may then slide in proportion to how unloaded it is. It is the mode search's continuation
+    (receding_horizon): on the ground the gate's derivative in h is 0 while the foot does not move,
+    so an unloaded foot has no gradient towards lifting, and a loaded one none towards unloading;
+    relaxed, the costs that would move the foot reach its load and its height, and with ``slide``
+    back at 0 it must lift to keep moving. At 0 the rows are (29)-(31).
     """
     w = lowest_point_weights(heights)
     h_low = ca.dot(w, heights)
     gate = ca.tanh(prm.planar_scaling * h_low)
+    if foot_load is not None:
+        gate = gate + slide * ca.exp(-ca.fmax(foot_load, 0) / load_scale)
     twist = ca.vertcat(point_velocities[0:2, :] @ w, radius * yaw_rate)
     return twist - gate * u_foot, ca.DM.zeros(3), ca.DM.zeros(3)
 

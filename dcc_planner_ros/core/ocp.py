@@ -93,11 +93,14 @@ class References:
     relaxation: float = 1.0          # scale of the complementarity relaxations (1 = as configured)
     settle: float = 0.0              # scale (0..1) of the settle costs (ground contact, support
                                      # centre), faded in as the goal nears
+    slide: tuple = (0.0, 0.0)        # the left and right feet's sliding gates, the mode search's
+                                     # continuation (complementarity.foot_planar_dcc); 0 = (29)-(31)
+    slide_load: float = 1.0          # the foot's load [N] over which that gate falls by e
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
-                               np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation]])
+                               np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation], self.slide, [self.slide_load]])
 
 
 # the references' places in the NLP's parameter vector (References.vector)
@@ -109,8 +112,11 @@ REFERENCE.add("travel_yaw", 2)             # (cos, sin)
 REFERENCE.add("frame_rotation", 3, 3)
 REFERENCE.add("settle", 1)
 REFERENCE.add("relaxation", 1)
+REFERENCE.add("slide", 2)                  # left, right
+REFERENCE.add("slide_load", 1)
 N_REFERENCE = REFERENCE.size
 REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
+REF_SLIDE = REFERENCE.slices["slide"].start
 
 
 @dataclass
@@ -344,7 +350,8 @@ class DCCProblem:
                 turn = R_next @ R_foot.T                                                   # over the interval
                 yaw_rate = (turn[1, 0] - turn[0, 1]) / (2 * self.dt)                       # w_z dt = sin(yaw)
                 g, _, _ = foot_planar_dcc(self.prm, p[2, idx].T, p_dot[:, idx], yaw_rate, self.foot_radius[foot],
-                                          U.get(u, "u_foot")[:, j])
+                                          U.get(u, "u_foot")[:, j], foot_load=ca.sum2(f[2, idx]),
+                                          slide=REFERENCE.get(ref, "slide")[j], load_scale=REFERENCE.get(ref, "slide_load"))
                 eq_interval.append(g)
         eq_interval = ca.vertcat(*eq_interval)
         # The relaxations are scaled by the reference 'relaxation' (1 = the configured values): a

@@ -104,10 +104,11 @@ class Entry:
 
 
 def _relative_references(vector: np.ndarray, centroid: np.ndarray) -> np.ndarray:
-    """The references with the centroid target relative to the centroid, without the relaxation."""
-    v = np.array(vector, dtype=float)
+    """The references with the centroid target relative to the centroid, without the relaxation and
+    the sliding gate (the continuations' parameters, and the vector's last entries)."""
+    v = np.array(vector[:REF_RELAXATION], dtype=float)
     v[:2] -= centroid
-    return np.delete(v, REF_RELAXATION)
+    return v
 
 
 class PlanLibrary:

@@ -20,7 +20,7 @@ from .complementarity import ComplementarityParameters, interval_normal_residual
 from .contact_state import point_load_threshold
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
-from .robot_model import quat_from_yaw, rotation_from_quat
+from .robot_model import STANDARD_GRAVITY, quat_from_yaw, rotation_from_quat
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,8 @@ def yaw_of(R: np.ndarray) -> float:
 
 
 CHECK_SUBSTEPS = 8      # samples per interval of the between-knots check (RecedingHorizonPlanner.between_knots)
+MAX_LOADED_SLIP_SPEED = 0.01   # a loaded contact point's planar speed a plan may have, at most [m/s]
+MAX_CONTACT_PRODUCT = 0.02     # h n^T f a plan may have, at most [N m]: 2 N at 1 cm
 
 
 @dataclass
@@ -81,6 +83,9 @@ class RecedingHorizonPlanner:
         self.prm = ComplementarityParameters.from_settings(self.settings.contact)
         self._seed: RecedingHorizonPlanner | None = None   # the cold start's seed variant (_seed_plan)
         self._library: PlanLibrary | None = None           # the shipped first plans (plan_library), loaded once
+        self._best: np.ndarray | None = None               # the least errors to the goal so far (_stalled)
+        self._stalled_cycles = 0                           # cycles since either last fell by the progress
+        self._searches = 0                                 # mode searches since the last progress
 
     # ------------------------------------------------------------------ references
     def feet_yaw(self, chi: np.ndarray) -> float:
@@ -279,6 +284,84 @@ class RecedingHorizonPlanner:
         """Forget the warm start: the next plan is a cold start."""
         self.previous = None
         self._since = 0
+        self._best, self._stalled_cycles, self._searches = None, 0, 0
+
+    # ------------------------------------------------------------------ the mode search
+    def _stalled(self, chi: np.ndarray, goal: Goal) -> bool:
+        """Whether the walk has not come nearer its goal for ``mode_search.stall_cycles`` cycles, with
+        the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM closer by
+        ``mode_search.progress``, or the feet's or the base's heading by ``progress_yaw``, than they have
+        been. After a search the count starts again."""
+        ms, walk, X = self.settings.mode_search, self.settings.walk, self.problem.X
+        d, yaw = self.goal_errors(chi, goal)
+        # the feet's centroid and heading move only when a foot steps, so the CoM and the base's
+        # heading count too: a walk between two steps is not stalled
+        d_com = float(np.linalg.norm(X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
+        yaw_base = abs(wrap_angle(yaw_of(rotation_from_quat(X.get_np(chi, "rho"))) - goal.yaw))
+        errors = np.array([d, d_com, yaw, yaw_base])
+        thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw, ms.progress_yaw])
+        if self._best is None or np.any(errors < self._best - thresholds):
+            self._best, self._stalled_cycles, self._searches = np.minimum(errors, self._best if self._best is not None
+                                                                          else errors), 0, 0
+        else:
+            self._stalled_cycles += 1
+        at_goal = d <= walk.goal_tolerance and yaw <= walk.yaw_tolerance
+        return (ms.enabled and self.problem.foot_twist and not at_goal
+                and self._stalled_cycles >= ms.stall_cycles)
+
+    def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
+        """The stalled cycle solved again from its own plan, through the sliding-gate continuation of
+        one foot: the less loaded at the first search of a stall, the other at the next, in turn.
+
+        A contact mode is a local minimum of the NLP where the foot that would step is down: on the
+        ground the planar DCC's gate has no derivative towards lifting while the foot does not move,
+        and a loaded foot none towards unloading (docs/design.md, "Walking to the side"). With the
+        seeded foot's gate relaxed (refs.slide, complementarity.foot_planar_dcc) it may slide the
+        more, the less it carries, so the costs that would move it reach its load; the continuation
+        lowers that load scale step by step (``mode_search.slide_loads``), and the configured problem
+        then solved from the plan must lift the foot to move it. Which foot steps, where and when it
+        lands are the solver's. The cheapest plan found is kept if it converged, passes the plan
+        checks and costs less than the cycle's own plan; else the cycle's plan is."""
+        self._stalled_cycles = 0
+        ms = self.settings.mode_search
+        weight = self.robot.mass * STANDARD_GRAVITY
+        best, kept, spent_s, spent_it, found = sol, None, 0.0, 0, {}
+        # one foot a search, within the cycle's budget: the less loaded first (the one nearer to
+        # stepping), then the other at the next stall, in turn
+        f_z = self.problem.X.get_np(chi, "f")[2]
+        feet = sorted(enumerate(self.problem.feet_index.items()), key=lambda item: f_z[item[1][1]].sum())
+        self._searches += 1
+        for j, (foot, _) in feet[(self._searches - 1) % 2:][:1]:
+            gate = [0.0, 0.0]     # refs.slide: (left, right), the order of feet_index
+            gate[j] = ms.slide
+            tried = sol
+            for share in ms.slide_loads:
+                tried = self.problem.solve(chi, dataclasses.replace(refs, slide=tuple(gate), slide_load=share * weight),
+                                           guess=tried, budget=True)
+                spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
+                if tried.status in STOPPED:
+                    break
+            if tried.status not in STOPPED:
+                tried = self.problem.solve(chi, refs, guess=tried, budget=True)
+                spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
+            attempts.append(f"mode search, {foot} foot: {tried.status}")
+            found[foot] = tried.cost if tried.success else None
+            if tried.success and tried.cost < best.cost and self.passes(self.check(tried)):
+                best, kept = tried, foot
+            if tried.status in STOPPED:
+                break
+        best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
+        best.iterations = sol.iterations + spent_it
+        best.extra["mode_search"] = {"cost": sol.cost, "found_cost": found, "kept": kept,
+                                     "iterations": spent_it, "time_s": spent_s}
+        return best
+
+    def passes(self, check: PlanCheck) -> bool:
+        """Whether a plan meets the walk's physics: no loaded point slides, none carries force off the
+        ground (at and between knots), the CoM is the joints' (the thresholds of walk's checks)."""
+        return (check.max_loaded_slip_speed <= MAX_LOADED_SLIP_SPEED
+                and check.max_contact_product <= MAX_CONTACT_PRODUCT
+                and check.max_com_consistency_error <= 1e-4 and check.max_friction_violation <= 1e-3)
 
     def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
         """One cycle's solve from the state `chi`, `shift_knots` after the previous cycle's.
@@ -308,6 +391,8 @@ class RecedingHorizonPlanner:
             self.problem.deadline = time.thread_time() + self.settings.solver.warm_max_cpu_time
             try:
                 sol = self._warm_cycle(chi, refs, attempts)
+                if self._stalled(chi, goal) and sol.success:
+                    sol = self._mode_search(chi, refs, sol, attempts)
             finally:
                 self.problem.deadline = None
         sol.extra["references"] = refs

@@ -287,6 +287,25 @@ class SolverSettings:
 
 
 @dataclass(frozen=True)
+class ModeSearchSettings:
+    """Ways out of a contact mode's local minimum when the walk stalls (receding_horizon)."""
+
+    enabled: bool = param(True, "when the walk stalls, also solve the cycle through the sliding-gate "
+                                "continuation and keep the cheaper plan that passes the checks")
+    stall_cycles: int = param(5, "cycles without progress towards the goal after which the search runs "
+                                 "(and again after as many more)", lo=1, hi=1000)
+    progress: float = param(0.01, "a fall of the distance to the goal that counts as progress", unit="m",
+                            lo=0.0, hi=1.0)
+    progress_yaw: float = param(0.02, "a fall of the yaw error that counts as progress", unit="rad",
+                                lo=0.0, hi=3.2)
+    slide: float = param(0.3, "the sliding gate of the seeded foot on the ground in the continuation "
+                              "(complementarity.foot_planar_dcc)", lo=0.0, hi=1.0)
+    slide_loads: list = param([0.5, 0.2, 0.1], "the continuation's steps: the seeded foot's load, as a share "
+                                               "of the weight m|g|, over which its gate falls by e, in each "
+                                               "solve before the configured problem", lo=1e-3, hi=10.0)
+
+
+@dataclass(frozen=True)
 class WalkSettings:
     """The receding-horizon loop and when a goal counts as reached."""
 
@@ -343,6 +362,7 @@ class Settings:
     weights: WeightSettings = field(default_factory=WeightSettings)
     targets: TargetSettings = field(default_factory=TargetSettings)
     solver: SolverSettings = field(default_factory=SolverSettings)
+    mode_search: ModeSearchSettings = field(default_factory=ModeSearchSettings)
     walk: WalkSettings = field(default_factory=WalkSettings)
     node: NodeSettings = field(default_factory=NodeSettings)
     toy: ToySettings = field(default_factory=ToySettings)
