@@ -290,16 +290,16 @@ class RecedingHorizonPlanner:
     def _stalled(self, chi: np.ndarray, goal: Goal) -> bool:
         """Whether the walk has not come nearer its goal for ``mode_search.stall_cycles`` cycles, with
         the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM closer by
-        ``mode_search.progress``, or the feet's or the base's heading by ``progress_yaw``, than they have
-        been. After a search the count starts again."""
+        ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have been. After
+        a search the count starts again."""
         ms, walk, X = self.settings.mode_search, self.settings.walk, self.problem.X
         d, yaw = self.goal_errors(chi, goal)
-        # the feet's centroid and heading move only when a foot steps, so the CoM and the base's
-        # heading count too: a walk between two steps is not stalled
+        # the feet's centroid moves only when a foot steps, so the CoM counts too: a walk between two
+        # steps is not stalled (the base's heading does not: a standing iCub's pelvis twists 0.3 rad
+        # in 6 s, measured)
         d_com = float(np.linalg.norm(X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
-        yaw_base = abs(wrap_angle(yaw_of(rotation_from_quat(X.get_np(chi, "rho"))) - goal.yaw))
-        errors = np.array([d, d_com, yaw, yaw_base])
-        thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw, ms.progress_yaw])
+        errors = np.array([d, d_com, yaw])
+        thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw])
         if self._best is None or np.any(errors < self._best - thresholds):
             self._best, self._stalled_cycles, self._searches = np.minimum(errors, self._best if self._best is not None
                                                                           else errors), 0, 0
