@@ -301,8 +301,8 @@ class RecedingHorizonPlanner:
         errors = np.array([d, d_com, yaw])
         thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw])
         if self._best is None or np.any(errors < self._best - thresholds):
-            self._best, self._stalled_cycles, self._searches = np.minimum(errors, self._best if self._best is not None
-                                                                          else errors), 0, 0
+            self._best = errors if self._best is None else np.minimum(errors, self._best)
+            self._stalled_cycles, self._searches = 0, 0
         else:
             self._stalled_cycles += 1
         at_goal = d <= walk.goal_tolerance and yaw <= walk.yaw_tolerance
@@ -325,35 +325,31 @@ class RecedingHorizonPlanner:
         self._stalled_cycles = 0
         ms = self.settings.mode_search
         weight = self.robot.mass * STANDARD_GRAVITY
-        best, kept, spent_s, spent_it, found = sol, None, 0.0, 0, {}
         # one foot a search, within the cycle's budget: the less loaded first (the one nearer to
         # stepping), then the other at the next stall, in turn
         f_z = self.problem.X.get_np(chi, "f")[2]
         feet = sorted(enumerate(self.problem.feet_index.items()), key=lambda item: f_z[item[1][1]].sum())
+        j, (foot, _) = feet[self._searches % 2]
         self._searches += 1
-        for j, (foot, _) in feet[(self._searches - 1) % 2:][:1]:
-            gate = [0.0, 0.0]     # refs.slide: (left, right), the order of feet_index
-            gate[j] = ms.slide
-            tried = sol
-            for share in ms.slide_loads:
-                tried = self.problem.solve(chi, dataclasses.replace(refs, slide=tuple(gate), slide_load=share * weight),
-                                           guess=tried, budget=True)
-                spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
-                if tried.status in STOPPED:
-                    break
-            if tried.status not in STOPPED:
-                tried = self.problem.solve(chi, refs, guess=tried, budget=True)
-                spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
-            attempts.append(f"mode search, {foot} foot: {tried.status}")
-            found[foot] = tried.cost if tried.success else None
-            if tried.success and tried.cost < best.cost and self.passes(self.check(tried)):
-                best, kept = tried, foot
+        gate = [0.0, 0.0]     # refs.slide: (left, right), the order of feet_index
+        gate[j] = ms.slide
+        tried, spent_s, spent_it = sol, 0.0, 0
+        for share in ms.slide_loads:
+            tried = self.problem.solve(chi, dataclasses.replace(refs, slide=tuple(gate), slide_load=share * weight),
+                                       guess=tried, budget=True)
+            spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
             if tried.status in STOPPED:
                 break
+        if tried.status not in STOPPED:
+            tried = self.problem.solve(chi, refs, guess=tried, budget=True)
+            spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
+        attempts.append(f"mode search, {foot} foot: {tried.status}")
+        keep = tried.success and tried.cost < sol.cost and self.passes(self.check(tried))
+        best = tried if keep else sol
         best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
         best.iterations = sol.iterations + spent_it
-        best.extra["mode_search"] = {"cost": sol.cost, "found_cost": found, "kept": kept,
-                                     "iterations": spent_it, "time_s": spent_s}
+        best.extra["mode_search"] = {"cost": sol.cost, "found_cost": {foot: tried.cost if tried.success else None},
+                                     "kept": foot if keep else None, "iterations": spent_it, "time_s": spent_s}
         return best
 
     def passes(self, check: PlanCheck) -> bool:
