@@ -6,6 +6,8 @@ its lowest points. Checked here on one interval: the equality rows have full ran
 points-as-states rows do not, a loaded foot cannot slide, an unloaded one can lift and move.
 """
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -169,8 +171,6 @@ def test_the_sliding_gate_lets_an_unloaded_foot_slide_and_no_loaded_one(kinemati
     """The mode search's continuation (complementarity.foot_planar_dcc, refs.slide): with the gate
     relaxed, a foot on the ground that carries no load may slide under its twist control; the loaded
     one still may not; with the gate at 0, as configured, neither may."""
-    import dataclasses
-
     P = kinematic
     X, U = P.X, P.U
     chi = standing_state(P)

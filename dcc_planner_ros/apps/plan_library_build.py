@@ -21,13 +21,12 @@ import numpy as np
 from ..core.ocp import DCCProblem, Solution
 from ..core.plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
 from ..core.planner_state import standing_state
-from ..core.receding_horizon import Goal, RecedingHorizonPlanner
+from ..core.receding_horizon import MAX_COM_ERROR, Goal, RecedingHorizonPlanner
 from ..core.robot_model import RobotModel
 from ..core.settings import Settings
 
-# what a shipped plan must meet at every knot (the walk's checks)
+# what a shipped plan must meet at every knot (the walk's checks; the CoM's, receding_horizon's)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
-MAX_COM_ERROR = 1e-4
 
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,

@@ -100,7 +100,8 @@ class References:
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
-                               np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation], self.slide, [self.slide_load]])
+                               np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation],
+                               self.slide, [self.slide_load]])
 
 
 # the references' places in the NLP's parameter vector (References.vector)
@@ -116,7 +117,6 @@ REFERENCE.add("slide", 2)                  # left, right
 REFERENCE.add("slide_load", 1)
 N_REFERENCE = REFERENCE.size
 REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
-REF_SLIDE = REFERENCE.slices["slide"].start
 
 
 @dataclass

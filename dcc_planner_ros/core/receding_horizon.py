@@ -43,8 +43,10 @@ def yaw_of(R: np.ndarray) -> float:
 
 
 CHECK_SUBSTEPS = 8      # samples per interval of the between-knots check (RecedingHorizonPlanner.between_knots)
-MAX_LOADED_SLIP_SPEED = 0.01   # a loaded contact point's planar speed a plan may have, at most [m/s]
-MAX_CONTACT_PRODUCT = 0.02     # h n^T f a plan may have, at most [N m]: 2 N at 1 cm
+# what a plan may have at most, at and between knots (the walk issue's limits)
+MAX_LOADED_SLIP_SPEED = 0.01   # a loaded contact point's planar speed [m/s]
+MAX_CONTACT_PRODUCT = 0.02     # h n^T f [N m]: 2 N at 1 cm
+MAX_COM_ERROR = 1e-4           # the CoM state off the joints' CoM (numeric Pinocchio) [m]
 
 
 @dataclass
@@ -354,10 +356,10 @@ class RecedingHorizonPlanner:
 
     def passes(self, check: PlanCheck) -> bool:
         """Whether a plan meets the walk's physics: no loaded point slides, none carries force off the
-        ground (at and between knots), the CoM is the joints' (the thresholds of walk's checks)."""
+        ground (at and between knots), the CoM is the joints', the forces in their cones."""
         return (check.max_loaded_slip_speed <= MAX_LOADED_SLIP_SPEED
                 and check.max_contact_product <= MAX_CONTACT_PRODUCT
-                and check.max_com_consistency_error <= 1e-4 and check.max_friction_violation <= 1e-3)
+                and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-3)
 
     def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
         """One cycle's solve from the state `chi`, `shift_knots` after the previous cycle's.
