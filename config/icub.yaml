@@ -44,6 +44,8 @@ dcc_planner:
       points: kinematic
       # how DCC (14) holds between knots: rate, difference, both_ends or invariant (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
       dcc_discretization: invariant
+      # which heights a foot's planar DCC (29)-(31) reads: 'start', the interval's first knot; 'lowest', the points lowest over the interval, at its first knot; 'interval', those points at the lower of its two knots (complementarity.foot_planar_dcc) (start | lowest | interval)
+      planar_gate: start
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3
       # DCC Baumgarte gain K_bs (eq. 14) [1/s]

@@ -3,7 +3,9 @@
 The points and their velocities are the forward kinematics and its Jacobian, so (44) holds by
 construction; the tanh planar condition (29)-(31) is imposed once per foot, on its planar twist at
 its lowest points. Checked here on one interval: the equality rows have full rank where the
-points-as-states rows do not, a loaded foot cannot slide, an unloaded one can lift and move.
+points-as-states rows do not, a loaded foot cannot slide, an unloaded one can lift and move; and
+with the planar gate read over the interval (contact.planar_gate), a foot rolling onto its toes
+pivots about them and a landing foot does not slide.
 """
 
 import dataclasses
@@ -55,6 +57,12 @@ def lifted_left_foot(P, chi, lift=LIFT):
     """The standing state with the left leg's joints moved so that the left sole is `lift` higher,
     flat and above the same place (Gauss-Newton on the left foot's points), its forces moved to
     the right foot."""
+    return posed_left_foot(P, chi, lambda points: points + np.array([[0.0], [0.0], [lift]]))
+
+
+def posed_left_foot(P, chi, move):
+    """The standing state with the left leg's joints moved so that the left foot's points (3 x 4)
+    are at move(points) (Gauss-Newton on them), its forces moved to the right foot."""
     X, sym = P.X, P.sym
     p_B, rho, s0 = (X.get_np(chi, k) for k in ("p_B", "rho", "s"))
     left = P.feet_index["left"]
@@ -63,7 +71,7 @@ def lifted_left_foot(P, chi, lift=LIFT):
     s_sym = ca.SX.sym("s", P.n)
     pts = ca.vec(sym.contact_positions(ca.DM(p_B), ca.DM(rho), s_sym)[:, left])
     fk = ca.Function("fk", [s_sym], [pts, ca.jacobian(pts, s_sym)[:, legs]])
-    target = np.asarray(fk(s0)[0]).ravel() + np.tile([0.0, 0.0, lift], len(left))
+    target = np.asarray(move(np.asarray(fk(s0)[0]).reshape(len(left), 3).T)).T.ravel()
     s = s0.copy()
     for _ in range(20):
         r, J = (np.asarray(v) for v in fk(s))
@@ -188,3 +196,68 @@ def test_the_sliding_gate_lets_an_unloaded_foot_slide_and_no_loaded_one(kinemati
         refs = dataclasses.replace(standing_references(P, chi), slide=(gate, 0.0), slide_load=14.0).vector()
         g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.frame_weights[0])[0])
         assert g[[0, 3]] == pytest.approx([g_left, g_right], abs=1e-6), f"slide {gate}"
+
+
+def test_a_foot_landing_within_an_interval_may_not_slide_while_it_lands(icub, icub_settings, icub_symbolic,
+                                                                      standing_references):
+    """The planar gate over the whole interval (contact.planar_gate: interval): a foot 1 cm up at an
+    interval's start and on the ground at its end is gated by its height at the end, so it may not
+    move in the plane while it lands, whatever its twist control; read at the start, a twist control
+    within its bound (50) lets it slide 5 cm/s onto the ground."""
+    interval, start = (two_knot_problem(icub, icub_settings.replace(**{"contact.planar_gate": gate}), icub_symbolic)
+                       for gate in ("interval", "start"))
+    for P, slides in ((interval, False), (start, True)):
+        X, U = P.X, P.U
+        chi = standing_state(P)
+        refs = standing_references(P, chi).vector()
+        lifted, _, _ = lifted_left_foot(P, chi)
+        landed = chi.copy()                               # on the ground 5 mm further forward
+        X.set_np(landed, "p_B", X.get_np(chi, "p_B") + [0.005, 0.0, 0.0])
+        X.set_np(landed, "f", X.get_np(lifted, "f"))
+        left = P.feet_index["left"]
+        speed = (P.points(landed)[0, left] - P.points(lifted)[0, left]).mean() / P.dt
+        assert speed == pytest.approx(0.05, abs=2e-3)
+        gate = np.tanh(P.settings.contact.planar_scaling * LIFT)
+        u = np.zeros(P.nu)
+        U.set_np(u, "u_foot", np.array([[speed / gate, 0.0, 0.0], [0.0, 0.0, 0.0]]).T)
+        assert speed / gate <= P.u_ub[U.slices["u_foot"]][0]
+        g = planar_rows(P, P.interval(lifted, u, landed, refs, P.frame_weights[0])[0])
+        if slides:
+            assert abs(g[0]) < 1e-3 * speed, "read at the start, the landing foot's twist is allowed"
+        else:
+            assert g[0] == pytest.approx(speed, rel=1e-3), "over the interval, the landing foot may not slide"
+
+
+def test_a_foot_rolling_onto_its_toes_may_pivot_about_them_not_slide_them(icub, icub_settings, icub_symbolic,
+                                                                         standing_references):
+    """The lowest points over the interval (contact.planar_gate: lowest): a flat foot that pitches
+    0.3 rad about its toes within one interval keeps its toes where they were, and the rows hold the
+    toes; read at the start, where the four points are equally low, they hold the foot's centroid,
+    which the pitch moves (the heel comes forward), so the plan must slide the toes back instead."""
+    lowest, start = (two_knot_problem(icub, icub_settings.replace(**{"contact.planar_gate": gate}), icub_symbolic)
+                     for gate in ("lowest", "start"))
+    left = start.feet_index["left"]
+    front = [i for i, j in enumerate(left) if "front" in start.robot.contact_points[j].name]
+    assert len(front) == 2
+
+    def pitch_about_toes(points, angle=0.3):
+        a, b = points[:, front[0]], points[:, front[1]]
+        axis = (b - a) / np.linalg.norm(b - a)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K     # Rodrigues
+        moved = a[:, None] + R @ (points - a[:, None])
+        return moved if moved[2].max() > 0 else a[:, None] + R.T @ (points - a[:, None])
+
+    for P, holds_toes in ((lowest, True), (start, False)):
+        chi = standing_state(P)
+        refs = standing_references(P, chi).vector()
+        rolled, _, _ = posed_left_foot(P, chi, pitch_about_toes)
+        p0, p1 = P.points(chi)[:, left], P.points(rolled)[:, left]
+        assert np.abs(p1[:, front] - p0[:, front]).max() < 1e-6, "the toes stay put"
+        assert p1[2].max() > 0.02, "the heel is up"
+        g = planar_rows(P, P.interval(chi, np.zeros(P.nu), rolled, refs, P.frame_weights[0])[0])
+        centroid_speed = np.linalg.norm((p1[:2] - p0[:2]).mean(axis=1)) / P.dt
+        if holds_toes:
+            assert np.abs(g[:2]).max() < 1e-4 * centroid_speed, "the toes are held, and they do not move"
+        else:
+            assert np.linalg.norm(g[:2]) == pytest.approx(centroid_speed, rel=1e-3), "the centroid is held"

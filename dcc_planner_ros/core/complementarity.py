@@ -284,7 +284,8 @@ def lowest_point_weights(heights):
 
 
 def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, yaw_rate, radius: float, u_foot,
-                    foot_load=None, slide=0.0, load_scale=1.0):
+                    foot_load=None, slide=0.0, load_scale=1.0, heights_end=None,
+                    gate_at_lower_end=False):
     """The planar DCC (29)-(31) of one rigid foot, once per foot: (g, lower, upper), g = 0 (3 rows).
 
     Per point, (30)-(31) read p_i,xy' = tanh(k_t h_i) u_p,xy: a point on the ground does not slide.
@@ -303,9 +304,26 @@ def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, y
     so an unloaded foot has no gradient towards lifting, and a loaded one none towards unloading;
     relaxed, the costs that would move the foot reach its load and its height, and with ``slide``
     back at 0 it must lift to keep moving. At 0 the rows are (29)-(31).
+
+    With ``heights_end`` (the points' heights at the interval's end; settings.contact.planar_gate)
+    the lowest points are those lowest on average over the interval, whose velocities are the
+    points' displacement between its two knots: w = softmax(-k (h_k + h_k+1) / 2). Read at the
+    start only, a foot flat at 0.5 mm that pitches onto its toes in one interval has its centroid
+    held while its toes, on the ground at the end, slide 6 mm carrying 7 N (measured). With
+    ``gate_at_lower_end`` the gate reads the lower of those points' heights at the two knots too,
+    so that a foot 2 cm up at the start that lands within the interval may not slide while its load
+    grows (docs/design.md, "The planar gate over the interval"). At h_k+1 = h_k the rows are those
+    read at the start.
     """
-    w = lowest_point_weights(heights)
-    h_low = ca.dot(w, heights)
+    if heights_end is None:
+        w = lowest_point_weights(heights)
+        h_low = ca.dot(w, heights)
+    else:
+        w = lowest_point_weights((heights + heights_end) / 2)
+        h_low = ca.dot(w, heights)
+        if gate_at_lower_end:
+            ends = ca.vertcat(h_low, ca.dot(w, heights_end))
+            h_low = ca.dot(lowest_point_weights(ends), ends)
     gate = ca.tanh(prm.planar_scaling * h_low)
     if foot_load is not None:
         gate = gate + slide * ca.exp(-ca.fmax(foot_load, 0) / load_scale)

@@ -137,6 +137,11 @@ class ContactSettings:
     dcc_discretization: str = param("invariant", "how DCC (14) holds between knots: rate, difference, both_ends "
                                             "or invariant (complementarity.DCC_DISCRETIZATIONS)",
                                     choices=("rate", "difference", "both_ends", "invariant"))
+    planar_gate: str = param("start", "which heights a foot's planar DCC (29)-(31) reads: 'start', the "
+                                      "interval's first knot; 'lowest', the points lowest over the interval, "
+                                      "at its first knot; 'interval', those points at the lower of its two "
+                                      "knots (complementarity.foot_planar_dcc)",
+                             choices=("start", "lowest", "interval"))
     friction_coefficient: float = param(0.3, "static friction coefficient mu (eq. 49)", lo=0.0, hi=2.0)
     dcc_gain: float = param(20.0, "DCC Baumgarte gain K_bs (eq. 14)", unit="1/s", lo=0.0, hi=1e4)
     dcc_epsilon: float = param(0.05, "DCC relaxation eps (eq. 14)", unit="N m/s", lo=0.0, hi=10.0)
