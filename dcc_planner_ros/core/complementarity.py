@@ -315,15 +315,11 @@ def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, y
     grows (docs/design.md, "The planar gate over the interval"). At h_k+1 = h_k the rows are those
     read at the start.
     """
-    if heights_end is None:
-        w = lowest_point_weights(heights)
-        h_low = ca.dot(w, heights)
-    else:
-        w = lowest_point_weights((heights + heights_end) / 2)
-        h_low = ca.dot(w, heights)
-        if gate_at_lower_end:
-            ends = ca.vertcat(h_low, ca.dot(w, heights_end))
-            h_low = ca.dot(lowest_point_weights(ends), ends)
+    w = lowest_point_weights(heights if heights_end is None else (heights + heights_end) / 2)
+    h_low = ca.dot(w, heights)
+    if heights_end is not None and gate_at_lower_end:
+        ends = ca.vertcat(h_low, ca.dot(w, heights_end))
+        h_low = ca.dot(lowest_point_weights(ends), ends)
     gate = ca.tanh(prm.planar_scaling * h_low)
     if foot_load is not None:
         gate = gate + slide * ca.exp(-ca.fmax(foot_load, 0) / load_scale)

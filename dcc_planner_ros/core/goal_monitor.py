@@ -5,6 +5,12 @@ from __future__ import annotations
 from .settings import WalkSettings
 
 
+def within_tolerance(walk: WalkSettings, distance: float, yaw_error: float) -> bool:
+    """Whether the feet's centroid is within ``walk.goal_tolerance`` of the goal and their heading
+    within ``walk.yaw_tolerance`` of its yaw."""
+    return distance <= walk.goal_tolerance and yaw_error <= walk.yaw_tolerance
+
+
 class GoalMonitor:
     """Reached: the feet's centroid within ``walk.goal_tolerance`` of the goal and their heading within
     ``walk.yaw_tolerance``, both feet down (contact_state.foot_down), for ``walk.settle_cycles``
@@ -17,10 +23,9 @@ class GoalMonitor:
 
     def update(self, distance: float, yaw_error: float, both_feet_down: bool) -> bool:
         """One cycle's distances and feet; whether the goal is reached now."""
-        w = self.walk
-        if distance <= w.goal_tolerance and yaw_error <= w.yaw_tolerance and both_feet_down:
+        if within_tolerance(self.walk, distance, yaw_error) and both_feet_down:
             self.settled += 1
-            self.reached = self.reached or self.settled >= w.settle_cycles
+            self.reached = self.reached or self.settled >= self.walk.settle_cycles
         else:
             self.settled = 0
         return self.reached

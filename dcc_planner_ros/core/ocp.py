@@ -345,12 +345,12 @@ class DCCProblem:
         p_B1, rho1, s1 = X.get(x_end, "p_B"), X.get(x_end, "rho"), X.get(x_end, "s")
         feet1 = sym.feet(p_B1, rho1, s1)
         p_end, f_end = points_of(x_end), X.get(x_end, "f")
+        gate_reads = self.settings.contact.planar_gate                                     # start | lowest | interval
         if self.foot_twist:     # the planar DCC (29)-(31), once per foot
             for j, (foot, idx) in enumerate(self.feet_index.items()):
                 R_foot, R_next = feet[2 * j + 1], feet1[2 * j + 1]
                 turn = R_next @ R_foot.T                                                   # over the interval
                 yaw_rate = (turn[1, 0] - turn[0, 1]) / (2 * self.dt)                       # w_z dt = sin(yaw)
-                gate_reads = self.settings.contact.planar_gate           # start | lowest | interval
                 h_end = None if gate_reads == "start" else p_end[2, idx].T
                 g, _, _ = foot_planar_dcc(self.prm, p[2, idx].T, p_dot[:, idx], yaw_rate, self.foot_radius[foot],
                                           U.get(u, "u_foot")[:, j], foot_load=ca.sum2(f[2, idx]),

@@ -18,6 +18,7 @@ import numpy as np
 
 from .complementarity import ComplementarityParameters, interval_normal_residual
 from .contact_state import point_load_threshold
+from .goal_monitor import within_tolerance
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
 from .robot_model import STANDARD_GRAVITY, quat_from_yaw, rotation_from_quat
@@ -294,7 +295,7 @@ class RecedingHorizonPlanner:
         the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM closer by
         ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have been. After
         a search the count starts again."""
-        ms, walk, X = self.settings.mode_search, self.settings.walk, self.problem.X
+        ms, X = self.settings.mode_search, self.problem.X
         d, yaw = self.goal_errors(chi, goal)
         # the feet's centroid moves only when a foot steps, so the CoM counts too: a walk between two
         # steps is not stalled (the base's heading does not: a standing iCub's pelvis twists 0.3 rad
@@ -307,8 +308,7 @@ class RecedingHorizonPlanner:
             self._stalled_cycles, self._searches = 0, 0
         else:
             self._stalled_cycles += 1
-        at_goal = d <= walk.goal_tolerance and yaw <= walk.yaw_tolerance
-        return (ms.enabled and self.problem.foot_twist and not at_goal
+        return (ms.enabled and self.problem.foot_twist and not within_tolerance(self.settings.walk, d, yaw)
                 and self._stalled_cycles >= ms.stall_cycles)
 
     def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
