@@ -245,7 +245,7 @@ def cmd_plans(args) -> int:
         print(f"dcc-planner plans: unknown direction {unknown[0]!r} (one of {', '.join(DIRECTIONS)})", file=sys.stderr)
         return 2
     records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR,
-                                 guesses=Path(args.guesses) if args.guesses else None)
+                                 guesses=Path(args.guesses) if args.guesses else None, mirror=args.mirror)
     if args.json:
         Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
     return 0 if any(r["kept"] for r in records) else 1
@@ -340,6 +340,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--from", dest="guesses", metavar="FOLDER",
                     help="solve each direction from its entry in FOLDER (after a change of the NLP) "
                          "instead of the cold start")
+    pl.add_argument("--mirror", action="store_true",
+                    help="solve each right-hand direction from the mirror image of its left-hand entry "
+                         "(in --from's FOLDER, else in --out's), and each left-hand one from its right-hand's")
     pl.add_argument("--json", metavar="FILE", help="write one record per direction as JSON to FILE")
     pl.set_defaults(func=cmd_plans)
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.mirror import Mirror
 from ..core.ocp import DCCProblem, Solution
 from ..core.plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
 from ..core.planner_state import standing_state
@@ -30,10 +31,11 @@ MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
 
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,
-                       progress=print, guesses: Path | None = None) -> list[dict]:
+                       progress=print, guesses: Path | None = None, mirror: bool = False) -> list[dict]:
     """Solve and write one entry per direction name (default: all of plan_library.DIRECTIONS) to
     ``folder/<robot>-<direction>.npz``, each by the cold start or from the same direction's entry in
-    `guesses`; returns one record per direction."""
+    `guesses`; with `mirror`, a direction that has a mirror image (right for left) from that image's
+    entry reflected (core.mirror), in `guesses` or else in `folder`; returns one record per direction."""
     settings = settings.replace(**{"solver.plan_library": ""})     # each one a cold start
     problem = DCCProblem(RobotModel(settings.robot), settings)
     fingerprint = problem_fingerprint(problem)
@@ -50,8 +52,13 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
             # differs from the one towards (1, 0)
             x, y = (round(distance * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
-            sol = planner.plan(chi, Goal(x, y, 0.0)) if guesses is None else \
-                _from_entry(planner, chi, Goal(x, y, 0.0), guesses / f"{settings.robot.name}-{name}.npz")
+            if mirror and _mirrored_name(name) != name:
+                sol = _from_entry(planner, chi, Goal(x, y, 0.0),
+                                  (guesses or folder) / f"{settings.robot.name}-{_mirrored_name(name)}.npz", mirror=True)
+            elif guesses is not None:
+                sol = _from_entry(planner, chi, Goal(x, y, 0.0), guesses / f"{settings.robot.name}-{name}.npz")
+            else:
+                sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
             ok = check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
                 and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
@@ -74,17 +81,25 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
     return records
 
 
-def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path) -> Solution:
+def _mirrored_name(name: str) -> str:
+    """The direction's mirror image in the sagittal plane: right for left, ahead-right for ahead-left."""
+    return name.replace("left", "#").replace("right", "left").replace("#", "right")
+
+
+def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:
     """The first plan towards `goal` solved from the entry at `path` (any problem's with the same
-    variables), without the cycle's CPU budget."""
+    variables), or with `mirror` from its mirror image (core.mirror; its multipliers dropped, they are
+    not reflected), without the cycle's CPU budget."""
     P = planner.problem
     refs = planner.references(chi, goal, first=True)
     entry = Entry.load(path) if path.exists() else None
     if entry is None or entry.w.shape != (P.n_w,):
         sol = Solution.unsolved(np.zeros(P.n_w), None, None, None, None, f"no entry {path.name} with these variables")
     else:
-        lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape else np.zeros(P.lbg.shape)
-        X, U = P.unpack(entry.w)
-        sol = P.solve(chi, refs, guess=Solution.unsolved(entry.w, X, U, lam_g, entry.lam_x, f"entry {path.name}"))
+        w = Mirror(P).plan(entry.w) if mirror else entry.w
+        lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape and not mirror else np.zeros(P.lbg.shape)
+        lam_x = np.zeros(P.n_w) if mirror else entry.lam_x
+        X, U = P.unpack(w)
+        sol = P.solve(chi, refs, guess=Solution.unsolved(w, X, U, lam_g, lam_x, f"entry {path.name}"), warm=not mirror)
     sol.extra["references"] = refs
     return sol
