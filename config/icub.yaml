@@ -110,6 +110,10 @@ dcc_planner:
       foot_yaw: 2000.0
       # the capture point over the centre of pressure at the last knot (an addition to the report) [1/m^2]
       terminal_capture: 100000.0
+      # the CoM (x, y) at the last knot at the horizon's travel, x_0 + |x'*| T towards the goal and capped there (an addition to the report) [1/m^2]
+      terminal_com: 0.0
+      # the CoM (x, y) at the last knot over the mean contact point (an addition to the report) [1/m^2]
+      terminal_support: 0.0
       # Gamma_regu_p: contact-point controls towards zero (eq. 67)
       point_velocity: 1.0
       # Gamma_regu_f: force-rate controls towards zero (eq. 68)
@@ -195,6 +199,8 @@ dcc_planner:
       progress: 0.01
       # a fall of the yaw error that counts as progress [rad]
       progress_yaw: 0.02
+      # the first search of a stall solves the cycle from the shipped first plan of the nearest direction, moved under the robot; the next ones through the sliding gate of each foot in turn
+      library_seed: false
       # the sliding gate of the seeded foot on the ground in the continuation (complementarity.foot_planar_dcc)
       slide: 0.3
       # the continuation's steps: the seeded foot's load, as a share of the weight m|g|, over which its gate falls by e, in each solve before the configured problem

@@ -33,8 +33,10 @@ def point(problem, icub):
     chi1[P.X.slices["rho"]] /= np.linalg.norm(P.X.get_np(chi1, "rho"))
     R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
     refs = References(centroid_target=np.array([0.4, -0.1]), foot_yaw=0.3, com_velocity=np.array([0.2, 0.05, 0.0]),
-                      travel_yaw=0.2, frame_rotation=R, settle=0.5)
-    return chi, u, chi1, refs.vector(), P.frame_weights[-1]
+                      travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]))
+    kw = P.frame_weights[-1].copy()
+    kw[3:5] = (2e4, 3e4)    # the terminal CoM target's and support's weights (parameters; 0 in the config)
+    return chi, u, chi1, refs.vector(), kw
 
 
 def value(problem, name, chi, u, chi1, ref, kw):
@@ -44,7 +46,8 @@ def value(problem, name, chi, u, chi1, ref, kw):
 def test_every_cost_is_named_and_they_add_up_to_the_interval_cost(problem, point):
     P = problem
     assert set(P.costs) == {"centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution", "joints",
-                            "swing", "foot_yaw", "point_velocity", "force_rate", "capture", "support", "ground"}
+                            "swing", "foot_yaw", "point_velocity", "force_rate", "capture", "support", "terminal_com",
+                            "terminal_support", "ground"}
     total = float(P.interval(*point)[1])
     parts = {name: value(P, name, *point) for name in P.costs}
     assert sum(parts.values()) == pytest.approx(total, rel=1e-12)
@@ -67,6 +70,9 @@ def test_costs_are_the_reports_formulas(problem, point, icub):
             (U.get_np(u, "u_s") + w.joint_posture_gain * (X.get_np(chi1, "s") - P.robot.settings.posture)) ** 2),
         "support": 0.5 * w.support_centre * 0.5 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
         "ground": w.ground_contact * 0.5 * points1[2].sum(),
+        # at the last knot: the CoM at the horizon's travel, and over the mean contact point
+        "terminal_com": 0.5 * 2e4 * np.sum((X.get_np(chi1, "com")[:2] - [0.3, 0.1]) ** 2),
+        "terminal_support": 0.5 * 3e4 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
     }
     # (58): the CoM velocity error in the travel axes (along, across, vertical), weighted per axis
     c, s = np.cos(0.2), np.sin(0.2)
@@ -89,7 +95,7 @@ def test_costs_are_the_reports_formulas(problem, point, icub):
 
 @pytest.mark.parametrize("name", ["centroid", "com_velocity", "frame", "quaternion_rate", "force_distribution",
                                   "joints", "swing", "foot_yaw", "point_velocity", "force_rate", "capture",
-                                  "support", "ground"])
+                                  "support", "terminal_com", "terminal_support", "ground"])
 def test_cost_gradient_matches_finite_differences(problem, point, name):
     import casadi as ca
     P = problem

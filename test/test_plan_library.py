@@ -70,3 +70,24 @@ def test_the_first_plan_from_a_shipped_plan_converges_balances_and_steps(icub_pr
     assert lifted.any(), "no contact point leaves the ground"
     assert np.all(forces[lifted] <= 1.0), "a point carries force off the ground"
     assert P.X.get_np(sol.X[-1], "com")[0] > P.X.get_np(sol.X[0], "com")[0] + 0.02
+
+
+@pytest.mark.parametrize("goal_offset, direction", [((0.0, 0.5), "left"), ((-0.6, 0.0), "back"),
+                                                     ((0.4, -0.4), "ahead-right")])
+def test_the_mode_search_seed_is_the_plan_of_the_goal_direction_moved_under_the_robot(icub_problem, goal_offset,
+                                                                                       direction):
+    """The mode search's library seed (plan_library.nearest_direction): whatever the stance, the entry
+    whose direction of travel is the goal's, with its first knot's feet under the robot's centroid."""
+    P = icub_problem
+    library = PlanLibrary(P, PLANS_DIR)
+    planner = RecedingHorizonPlanner(P)
+    chi = standing_state(P, xy=(0.7, 0.3))
+    s = P.X.slices["s"]
+    chi[s] += 0.1         # a posture no entry matches: the seed is chosen by direction alone
+    c = planner.centroid(chi)
+    assert library.match(chi, planner.references(chi, Goal(c[0] + 1.0, c[1], 0.0)), c) is None
+    refs = planner.references(chi, Goal(c[0] + goal_offset[0], c[1] + goal_offset[1], 0.0))
+    entry, guess = library.nearest_direction(refs, c)
+    assert entry.name == direction
+    first = P.points(guess.X[0])[:2].mean(axis=1)
+    assert first == pytest.approx(c, abs=1e-9)

@@ -269,9 +269,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             if "shift_iterations" in sol.extra else ""
         if "mode_search" in sol.extra:
             ms = sol.extra["mode_search"]
-            found = ", ".join(f"{foot} {'failed' if c is None else f'{c:.1f}'}" for foot, c in ms["found_cost"].items())
+            found = ", ".join(f"{seed} {'failed' if c is None else f'{c:.1f}'}" for seed, c in ms["found_cost"].items())
             tail += f"  mode search: {found} against {ms['cost']:.1f}, " + \
-                (f"kept the {ms['kept']} foot's" if ms["kept"] else "not kept")
+                (f"kept the plan from the {ms['kept']}" if ms["kept"] else "not kept")
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
         if core.failures >= settings.node.max_consecutive_failures:

@@ -96,12 +96,14 @@ class References:
     slide: tuple = (0.0, 0.0)        # the left and right feet's sliding gates, the mode search's
                                      # continuation (complementarity.foot_planar_dcc); 0 = (29)-(31)
     slide_load: float = 1.0          # the foot's load [N] over which that gate falls by e
+    com_target: np.ndarray = field(default_factory=lambda: np.zeros(2))   # the CoM (x, y) at the
+                                     # horizon's last knot (weights.terminal_com) [m]
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
                                np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation],
-                               self.slide, [self.slide_load]])
+                               self.slide, [self.slide_load], self.com_target[:2]])
 
 
 # the references' places in the NLP's parameter vector (References.vector)
@@ -115,6 +117,7 @@ REFERENCE.add("settle", 1)
 REFERENCE.add("relaxation", 1)
 REFERENCE.add("slide", 2)                  # left, right
 REFERENCE.add("slide_load", 1)
+REFERENCE.add("com_target", 2)
 N_REFERENCE = REFERENCE.size
 REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
 
@@ -262,10 +265,10 @@ class DCCProblem:
         u = ca.SX.sym("U", self.nu)
         x_next = ca.SX.sym("chi_next", self.nx)
         ref = ca.SX.sym("ref", N_REFERENCE)
-        # this interval's frame weight (it grows along the horizon), its terminal weight and whether
-        # it is the last interval (1) or not (0)
-        knot_w = ca.SX.sym("knot_weights", 3)
-        w_frame, w_terminal, last = knot_w[0], knot_w[1], knot_w[2]
+        # this interval's frame weight (it grows along the horizon), its terminal weights (the capture
+        # point's, the CoM target's) and whether it is the last interval (1) or not (0)
+        knot_w = ca.SX.sym("knot_weights", 5)
+        w_frame, w_terminal, last, w_terminal_com, w_terminal_support = (knot_w[i] for i in range(5))
 
         f = X.get(x, "f")
         h, com, p_B, rho, s = (X.get(x, k) for k in ("h", "com", "p_B", "rho", "s"))
@@ -433,6 +436,8 @@ class DCCProblem:
             "capture": (w_terminal, self.capture_point(fn)),
             "support": (wts.support_centre, costs.support_residual(R.get(ref, "settle"), X.get(fn, "com"),
                                                                    centroid)),
+            "terminal_com": (w_terminal_com, X.get(fn, "com")[0:2] - R.get(ref, "com_target")),
+            "terminal_support": (w_terminal_support, X.get(fn, "com")[0:2] - centroid[0:2]),
         }
         residuals = list(named.values())
         self.cost_names = list(named) + ["ground"]
@@ -483,10 +488,12 @@ class DCCProblem:
         step = nx + nu
         self.n_w = N * step + nx
         growth = self.settings.weights.frame_orientation_growth
-        w_frame = np.zeros((N, 3))
+        w_frame = np.zeros((N, 5))
         w_frame[:, 0] = self.settings.weights.frame_orientation * np.exp(growth * np.arange(1, N + 1) / N)
         w_frame[-1, 1] = self.settings.weights.terminal_capture
         w_frame[-1, 2] = 1.0
+        w_frame[-1, 3] = self.settings.weights.terminal_com
+        w_frame[-1, 4] = self.settings.weights.terminal_support
         self.frame_weights = w_frame
         self.lbg = np.tile(self.g_block_lb, N)
         self.ubg = np.tile(self.g_block_ub, N)

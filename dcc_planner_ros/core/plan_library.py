@@ -151,6 +151,22 @@ class PlanLibrary:
         scale[P.X.slices["f"]] = 1.0 / (P.robot.mass * np.linalg.norm(GRAVITY))
         return float(np.max(diff * scale))
 
+    def nearest_direction(self, refs: References, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
+        """The entry whose direction of travel (its centroid target's, relative to its centroid) is
+        nearest to the references', whatever the state, as a guess moved under the centroid (the mode
+        search's seed: a converged step of the same problem), or None without one."""
+        if not self.entries:
+            return None
+        want = np.asarray(refs.centroid_target[:2]) - centroid
+        best = max(self.entries, key=lambda e: float(np.dot(want, e.references[:2] - e.centroid)
+                                                     / (np.linalg.norm(e.references[:2] - e.centroid) + 1e-12)))
+        return best, self._guess(best, centroid)
+
+    def _guess(self, entry: Entry, centroid: np.ndarray) -> Solution:
+        w = self._translated(entry, centroid - entry.centroid)
+        X, U = self.problem.unpack(w)
+        return Solution.unsolved(w, X, U, entry.lam_g.copy(), entry.lam_x.copy(), f"library {entry.name}")
+
     def match(self, chi: np.ndarray, refs: References, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
         """The nearest entry for a solve from chi with refs, as a guess moved under the robot, or None."""
         best, best_d = None, math.inf
@@ -163,6 +179,4 @@ class PlanLibrary:
                 best, best_d = entry, d
         if best is None:
             return None
-        w = self._translated(best, centroid - best.centroid)
-        X, U = self.problem.unpack(w)
-        return best, Solution.unsolved(w, X, U, best.lam_g.copy(), best.lam_x.copy(), f"library {best.name}")
+        return best, self._guess(best, centroid)

@@ -146,9 +146,17 @@ class RecedingHorizonPlanner:
         near = max(dist / tgt.settle_distance if tgt.settle_distance > 0 else 0.0,
                    abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0)
         settle = max(0.0, 1.0 - near)
+        # where the CoM is to be at the horizon's end: as far towards the goal as the desired speed
+        # takes it in the horizon, and no farther than the goal (weights.terminal_com)
+        com = self.problem.X.get_np(chi, "com")[:2]
+        to_goal = np.array([goal.x, goal.y]) - com
+        d_com = float(np.linalg.norm(to_goal))
+        reach = tgt.com_speed * self.problem.N * self.problem.dt
+        com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
         return References(centroid_target=target, foot_yaw=yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
-                          travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle)
+                          travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle,
+                          com_target=com_target)
 
     # ------------------------------------------------------------------ solving
     def _first_guess(self, chi0: np.ndarray, mode: str | None = None) -> Solution:
@@ -326,13 +334,43 @@ class RecedingHorizonPlanner:
         checks and costs less than the cycle's own plan; else the cycle's plan is."""
         self._stalled_cycles = 0
         ms = self.settings.mode_search
+        library = self.library if ms.library_seed else None
+        seeds = (["library"] if library is not None and library.entries else []) + ["less loaded", "more loaded"]
+        seed = seeds[self._searches % len(seeds)]
+        self._searches += 1
+        if seed == "library":
+            tried, seed = self._library_seed(chi, refs, library)
+            spent_s, spent_it = tried.solve_time_s, tried.iterations
+        else:
+            tried, seed, spent_s, spent_it = self._sliding_gate(chi, refs, sol, seed == "less loaded")
+        attempts.append(f"mode search, {seed}: {tried.status}")
+        keep = tried.success and tried.cost < sol.cost and self.passes(self.check(tried))
+        best = tried if keep else sol
+        best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
+        best.iterations = sol.iterations + spent_it
+        best.extra["mode_search"] = {"cost": sol.cost, "found_cost": {seed: tried.cost if tried.success else None},
+                                     "kept": seed if keep else None, "iterations": spent_it, "time_s": spent_s}
+        return best
+
+    def _library_seed(self, chi: np.ndarray, refs: References, library: PlanLibrary) -> tuple[Solution, str]:
+        """The cycle solved from the shipped first plan of the nearest direction, moved under the robot:
+        a converged step of the same problem from standing, whose contact modes change along the
+        horizon. Measured: from the stance where the walk to the left stood (the CoM between feet
+        0.13 m apart), the solve from it lifted the left foot and the plan cost 163.0 against the
+        warm plan's 188.7; the solver put the foot 0.13 m out, where the entry's step from standing
+        had been 0.19 m (docs/design.md, "The mode search")."""
+        entry, guess = library.nearest_direction(refs, self.centroid(chi))
+        return self.problem.solve(chi, refs, guess=guess, budget=True), f"library {entry.name}"
+
+    def _sliding_gate(self, chi: np.ndarray, refs: References, sol: Solution, less_loaded: bool
+                      ) -> tuple[Solution, str, float, int]:
+        """The sliding-gate continuation of one foot from the cycle's plan: the less loaded one (the
+        one nearer to stepping) or the other."""
+        ms = self.settings.mode_search
         weight = self.robot.mass * STANDARD_GRAVITY
-        # one foot a search, within the cycle's budget: the less loaded first (the one nearer to
-        # stepping), then the other at the next stall, in turn
         f_z = self.problem.X.get_np(chi, "f")[2]
         feet = sorted(enumerate(self.problem.feet_index.items()), key=lambda item: f_z[item[1][1]].sum())
-        j, (foot, _) = feet[self._searches % 2]
-        self._searches += 1
+        j, (foot, _) = feet[0 if less_loaded else 1]
         gate = [0.0, 0.0]     # refs.slide: (left, right), the order of feet_index
         gate[j] = ms.slide
         tried, spent_s, spent_it = sol, 0.0, 0
@@ -345,14 +383,7 @@ class RecedingHorizonPlanner:
         if tried.status not in STOPPED:
             tried = self.problem.solve(chi, refs, guess=tried, budget=True)
             spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
-        attempts.append(f"mode search, {foot} foot: {tried.status}")
-        keep = tried.success and tried.cost < sol.cost and self.passes(self.check(tried))
-        best = tried if keep else sol
-        best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
-        best.iterations = sol.iterations + spent_it
-        best.extra["mode_search"] = {"cost": sol.cost, "found_cost": {foot: tried.cost if tried.success else None},
-                                     "kept": foot if keep else None, "iterations": spent_it, "time_s": spent_s}
-        return best
+        return tried, f"{foot} foot", spent_s, spent_it
 
     def passes(self, check: PlanCheck) -> bool:
         """Whether a plan meets the walk's physics: no loaded point slides, none carries force off the

@@ -207,6 +207,11 @@ class WeightSettings:
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "the capture point over the centre of pressure at the last knot "
                                          "(an addition to the report)", unit="1/m^2", lo=0.0, hi=1e9)
+    terminal_com: float = param(0.0, "the CoM (x, y) at the last knot at the horizon's travel, x_0 + |x'*| T "
+                                     "towards the goal and capped there (an addition to the report)",
+                                unit="1/m^2", lo=0.0, hi=1e9)
+    terminal_support: float = param(0.0, "the CoM (x, y) at the last knot over the mean contact point "
+                                         "(an addition to the report)", unit="1/m^2", lo=0.0, hi=1e9)
     point_velocity: float = param(1.0, "Gamma_regu_p: contact-point controls towards zero (eq. 67)",
                                   lo=0.0, hi=1e6)
     force_rate: float = param(1e-4, "Gamma_regu_f: force-rate controls towards zero (eq. 68)",
@@ -303,6 +308,9 @@ class ModeSearchSettings:
                             lo=0.0, hi=1.0)
     progress_yaw: float = param(0.02, "a fall of the yaw error that counts as progress", unit="rad",
                                 lo=0.0, hi=3.2)
+    library_seed: bool = param(False, "the first search of a stall solves the cycle from the shipped first "
+                                     "plan of the nearest direction, moved under the robot; the next "
+                                     "ones through the sliding gate of each foot in turn")
     slide: float = param(0.3, "the sliding gate of the seeded foot on the ground in the continuation "
                               "(complementarity.foot_planar_dcc)", lo=0.0, hi=1.0)
     slide_loads: list = param([0.5, 0.2, 0.1], "the continuation's steps: the seeded foot's load, as a share "
