@@ -191,7 +191,7 @@ dcc_planner:
       # after a failed warm solve and its retry: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
       recovery: cold-continuation
     mode_search:
-      # when the walk stalls, also solve the cycle through the sliding-gate continuation and keep the cheaper plan that passes the checks
+      # when the walk stalls, also solve the cycle from a seed (the sliding-gate continuation, or the library seed) and keep the cheaper plan that passes the checks
       enabled: true
       # cycles without progress towards the goal after which the search runs (and again after as many more)
       stall_cycles: 5

@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 
 from .ocp import DCCProblem, References
+from .planner_state import standing_state
 
 M = np.diag([1.0, -1.0, 1.0])
 """The reflection y -> -y."""
@@ -49,7 +50,7 @@ class Mirror:
                                          if b.foot != a.foot and np.allclose(b.position, M @ a.position))
                                     for a in points])
         # joints: each one's image and sign, from the kinematics
-        chi0 = self._standing()
+        chi0 = standing_state(problem)
         p_B, rho, s0 = (problem.X.get_np(chi0, k) for k in ("p_B", "rho", "s"))
         # the kept frame (62) lies in the sagittal plane; its image is itself with its own lateral axis
         # flipped, the reflection in its own axes (iCub's chest: its z axis, across the robot)
@@ -82,10 +83,6 @@ class Mirror:
                                  f"{names[k]!r} moves the CoM and contact points {errors[sign]:.2e} m "
                                  "off the mirror image")
             self.joint_perm[i], self.joint_sign[i] = k, sign
-
-    def _standing(self) -> np.ndarray:
-        from .planner_state import standing_state
-        return standing_state(self.problem)
 
     def _joints(self, s: np.ndarray) -> np.ndarray:
         out = np.empty_like(s)
