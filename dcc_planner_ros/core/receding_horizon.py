@@ -320,8 +320,10 @@ class RecedingHorizonPlanner:
                 and self._stalled_cycles >= ms.stall_cycles)
 
     def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
-        """The stalled cycle solved again from its own plan, through the sliding-gate continuation of
-        one foot: the less loaded at the first search of a stall, the other at the next, in turn.
+        """The stalled cycle solved again from a seed, one a search, in turn: with
+        ``mode_search.library_seed`` first the shipped plan of the goal's direction (_library_seed),
+        then from its own plan through the sliding-gate continuation of the less loaded foot, then
+        of the other (_sliding_gate).
 
         A contact mode is a local minimum of the NLP where the foot that would step is down: on the
         ground the planar DCC's gate has no derivative towards lifting while the foot does not move,
