@@ -100,6 +100,6 @@ def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mi
         lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape and not mirror else np.zeros(P.lbg.shape)
         lam_x = np.zeros(P.n_w) if mirror else entry.lam_x
         X, U = P.unpack(w)
-        sol = P.solve(chi, refs, guess=Solution.unsolved(w, X, U, lam_g, lam_x, f"entry {path.name}"), warm=not mirror)
+        sol = P.solve(chi, refs, guess=Solution.unsolved(w, X, U, lam_g, lam_x, f"{'mirrored ' if mirror else ''}entry {path.name}"), warm=not mirror)
     sol.extra["references"] = refs
     return sol

@@ -26,7 +26,7 @@ M = np.diag([1.0, -1.0, 1.0])
 """The reflection y -> -y."""
 
 
-def _counterpart(name: str, names: list[str]) -> str:
+def _counterpart(name: str) -> str:
     """The joint's image by name: left and right swapped (``l_``/``r_`` prefixes, ``left``/``right``)."""
     for a, b in (("left", "right"), ("right", "left")):
         if a in name:
@@ -68,7 +68,8 @@ class Mirror:
         self.joint_perm = np.zeros(len(names), dtype=int)
         self.joint_sign = np.zeros(len(names))
         for i, name in enumerate(names):
-            k = names.index(_counterpart(name, names)) if _counterpart(name, names) in names else i
+            image = _counterpart(name)
+            k = names.index(image) if image in names else i
             moved = s0.copy()
             moved[i] += step
             want = mirrored(features(moved))
@@ -129,10 +130,8 @@ class Mirror:
         if "u_p" in U.slices:
             U.set_np(out, "u_p", self._points(U.get_np(u, "u_p")))
         if "u_foot" in U.slices:
-            feet = list(self.problem.feet_index)
-            tw = U.get_np(u, "u_foot")                 # (v_x, v_y, r w_z) per foot
-            tw = np.diag([1.0, -1.0, -1.0]) @ tw
-            U.set_np(out, "u_foot", tw[:, [feet.index(f) for f in reversed(feet)]])
+            tw = U.get_np(u, "u_foot")                 # (v_x, v_y, r w_z), a column per foot (left, right)
+            U.set_np(out, "u_foot", (np.diag([1.0, -1.0, -1.0]) @ tw)[:, ::-1])
         U.set_np(out, "v_B", M @ U.get_np(u, "v_B"))
         U.set_np(out, "u_rho", self._quaternion(U.get_np(u, "u_rho"), sign))
         U.set_np(out, "u_s", self._joints(U.get_np(u, "u_s")))

@@ -360,7 +360,7 @@ class RecedingHorizonPlanner:
         horizon. Measured: from the stance where the walk to the left stood (the CoM between feet
         0.13 m apart), the solve from it lifted the left foot and the plan cost 163.0 against the
         warm plan's 188.7; the solver put the foot 0.13 m out, where the entry's step from standing
-        had been 0.19 m (docs/design.md, "The mode search")."""
+        had been 0.19 m (docs/design.md, "The mode search from a shipped plan")."""
         entry, guess = library.nearest_direction(refs, self.centroid(chi))
         return self.problem.solve(chi, refs, guess=guess, budget=True), f"library {entry.name}"
 
