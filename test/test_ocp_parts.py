@@ -33,7 +33,7 @@ def point(problem, icub):
     chi1[P.X.slices["rho"]] /= np.linalg.norm(P.X.get_np(chi1, "rho"))
     R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
     refs = References(centroid_target=np.array([0.4, -0.1]), foot_yaw=0.3, com_velocity=np.array([0.2, 0.05, 0.0]),
-                      travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]))
+                      travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]), finish=0.4)
     kw = P.frame_weights[-1].copy()
     kw[3:5] = (2e4, 3e4)    # the terminal CoM target's and support's weights (parameters; 0 in the config)
     return chi, u, chi1, refs.vector(), kw
@@ -71,8 +71,8 @@ def test_costs_are_the_reports_formulas(problem, point, icub):
         "support": 0.5 * w.support_centre * 0.5 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
         "ground": w.ground_contact * 0.5 * points1[2].sum(),
         # at the last knot: the CoM at the horizon's travel, and over the mean contact point
-        "terminal_com": 0.5 * 2e4 * np.sum((X.get_np(chi1, "com")[:2] - [0.3, 0.1]) ** 2),
-        "terminal_support": 0.5 * 3e4 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
+        "terminal_com": 0.5 * 2e4 * 0.4 * np.sum((X.get_np(chi1, "com")[:2] - [0.3, 0.1]) ** 2),
+        "terminal_support": 0.5 * 3e4 * 0.4 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
     }
     # (58): the CoM velocity error in the travel axes (along, across, vertical), weighted per axis
     c, s = np.cos(0.2), np.sin(0.2)

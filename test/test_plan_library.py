@@ -4,6 +4,7 @@ uses them, and the first plan warm-started from one is a converged, physical pla
 import numpy as np
 import pytest
 
+from dcc_planner_ros.core.mirror import M
 from dcc_planner_ros.core.ocp import GRAVITY, DCCProblem
 from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
 from dcc_planner_ros.core.planner_state import standing_state
@@ -91,3 +92,31 @@ def test_the_mode_search_seed_is_the_plan_of_the_goal_direction_moved_under_the_
     assert entry.name == direction
     first = P.points(guess.X[0])[:2].mean(axis=1)
     assert first == pytest.approx(c, abs=1e-9)
+
+
+@pytest.mark.parametrize("direction, image_name", [("left", "right"), ("ahead", "ahead mirrored")])
+def test_the_mode_search_second_seed_is_the_goal_direction_plan_reflected(icub_problem, direction, image_name):
+    """The seed after the goal direction's (plan_library.lateral_image): its mirror image across the
+    heading, a plan of the same problem in which the other foot steps first, under the centroid: the
+    shipped entry of the mirrored direction (solved from the reflection), or the reflection itself."""
+    P = icub_problem
+    library = PlanLibrary(P, PLANS_DIR)
+    c = np.array([0.7, 0.3])
+    entry = next(e for e in library.entries if e.name == direction)
+    image, guess = library.lateral_image(entry, c)
+    assert image.name == image_name
+    assert P.points(guess.X[0])[:2].mean(axis=1) == pytest.approx(c, abs=1e-9)
+    X, _ = P.unpack(entry.w)
+    threshold = 0.05 * P.robot.mass * 9.81
+
+    def first_unloaded(states):       # the foot whose load first falls below 5 % of the weight
+        knots = {foot: np.flatnonzero([P.X.get_np(x, "f")[2, idx].sum() < threshold for x in states])
+                 for foot, idx in P.feet_index.items()}
+        return min((k[0], foot) for foot, k in knots.items() if k.size)[1]
+
+    assert first_unloaded(guess.X) != first_unloaded(X)
+    # the CoM's path is the entry's reflected, moved under the centroid (the shipped image is the solve
+    # from the reflection: 2.1 mm from it at most, measured)
+    com, com_image = P.X.get_np(X, "com"), P.X.get_np(guess.X, "com")
+    d = c - M[:2, :2] @ entry.centroid
+    assert com_image[:, :2] == pytest.approx((com[:, :2] * [1.0, -1.0]) + d, abs=5e-3)

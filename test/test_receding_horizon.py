@@ -80,6 +80,32 @@ def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     assert half.settle == pytest.approx(0.5, abs=1e-9)
 
 
+def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(icub, icub_settings, icub_symbolic):
+    """With targets.settle_stance, settle fades in only as the foot farther from its place in the
+    standing stance at the goal (the goal's position and yaw) comes within it: a stance wider than
+    standing near the goal still has its last step to take."""
+    settings = icub_settings.replace(**{"targets.settle_stance": 0.1})
+    planner = RecedingHorizonPlanner(DCCProblem(icub, settings, icub_symbolic))
+    chi = standing_state(planner.problem)
+    c = planner.centroid(chi)
+    assert planner.stance_error(chi, Goal(c[0], c[1], 0.0)) == pytest.approx(0.0, abs=1e-9)
+    assert planner.references(chi, Goal(c[0], c[1], 0.0)).settle == pytest.approx(1.0)
+    # both feet 0.05 m from their places: half of settle_stance, and more than the centroid's share
+    aside = Goal(c[0], c[1] + 0.05, 0.0)
+    assert planner.stance_error(chi, aside) == pytest.approx(0.05, abs=1e-9)
+    assert planner.references(chi, aside).settle == pytest.approx(0.5, abs=1e-9)
+    # the goal's yaw turns the places about the goal: each foot's is its distance from the centroid
+    # times 2 sin(yaw / 2) away
+    feet = planner.problem.points(chi)[:2]
+    half_width = max(np.linalg.norm(feet[:, idx].mean(axis=1) - c) for idx in planner.problem.feet_index.values())
+    turned = Goal(c[0], c[1], 0.3)
+    assert planner.stance_error(chi, turned) == pytest.approx(2 * half_width * np.sin(0.15), rel=1e-6)
+    assert planner.references(chi, Goal(c[0], c[1] + 0.2, 0.0)).settle == 0.0
+    # without it (0, the shipped config) the stance does not count
+    assert RecedingHorizonPlanner(DCCProblem(icub, icub_settings, icub_symbolic)).references(chi, aside).settle \
+        == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance, abs=1e-9)
+
+
 def test_goal_errors_at_the_standing_start(problem):
     planner = RecedingHorizonPlanner(problem)
     chi = standing_state(problem)
@@ -106,7 +132,8 @@ def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(probl
 
 
 def test_touchdown_detection(problem):
-    """Standing, the left foot lifted 3 cm and 0.1 m ahead unloaded, then down there with its load."""
+    """Standing, the left foot lifted 3 cm and 0.1 m ahead unloaded, then down there with its load;
+    unloaded without leaving the ground, it has not touched down."""
     chi = standing_state(problem)
     standing_points, standing_forces = problem.points(chi), problem.X.get_np(chi, "f")
     lifted_points, lifted_forces = standing_points.copy(), standing_forces.copy()
@@ -126,6 +153,13 @@ def test_touchdown_detection(problem):
     assert tds[0]["x"] == pytest.approx(landed_points[0, :4].mean())
     # the same from the planner's states: a standing walk touches nothing down
     assert walk_touchdowns(problem, [0.0, 0.1], [chi, chi]) == []
+    # a foot unloaded on the ground and loaded again has not stepped
+    unloaded = standing_forces.copy()
+    unloaded[:, :4] = 0.0
+    P = np.array([standing_points, standing_points, standing_points])
+    F = np.array([standing_forces, unloaded, standing_forces])
+    assert list(foot_down(P, F, left, threshold)) == [True, False, True]
+    assert touchdowns([0.0, 0.1, 0.2], P, F, problem.feet_index, threshold) == []
 
 
 SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",

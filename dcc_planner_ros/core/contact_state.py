@@ -48,14 +48,23 @@ def foot_yaw_from_points(points: np.ndarray) -> float:
 
 
 def touchdowns(times, P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) -> list[dict]:
-    """Each touch-down of a foot: not down (foot_down) at one sample, down at the next, with where it
-    landed (its points' centroid) and its heading; P, F are (T, 3, n_c) at the times (T,)."""
+    """Each touch-down of a foot: down (foot_down) at a sample after it was off the ground (a point at
+    GROUND_HEIGHT or higher) since it was last down, with where it landed (its points' centroid) and
+    its heading; P, F are (T, 3, n_c) at the times (T,). A foot whose load falls under the threshold
+    and comes back without leaving the ground has not stepped (measured: a side walk's trailing foot
+    went down to 5 N for a cycle on the ground, and counted as a second touch-down in a row)."""
     out = []
     for foot, idx in feet_index.items():
         down = foot_down(P, F, idx, threshold)
-        for k in range(1, len(down)):
-            if down[k] and not down[k - 1]:
-                pts = P[k][:, idx]
-                out.append({"foot": foot, "t": float(times[k]), "x": float(pts[0].mean()),
-                            "y": float(pts[1].mean()), "yaw": foot_yaw_from_points(pts)})
+        up = P[..., 2, idx].max(axis=-1) >= GROUND_HEIGHT
+        airborne = False
+        for k in range(len(down)):
+            if down[k]:
+                if airborne:
+                    pts = P[k][:, idx]
+                    out.append({"foot": foot, "t": float(times[k]), "x": float(pts[0].mean()),
+                                "y": float(pts[1].mean()), "yaw": foot_yaw_from_points(pts)})
+                airborne = False
+            elif up[k]:
+                airborne = True
     return sorted(out, key=lambda d: d["t"])

@@ -98,12 +98,14 @@ class References:
     slide_load: float = 1.0          # the foot's load [N] over which that gate falls by e
     com_target: np.ndarray = field(default_factory=lambda: np.zeros(2))   # the CoM (x, y) at the
                                      # horizon's last knot (weights.terminal_com) [m]
+    finish: float = 1.0              # scale (0..1) of the horizon-end costs (terminal_com,
+                                     # terminal_support), faded in as the goal nears (1 = as configured)
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
                                np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation],
-                               self.slide, [self.slide_load], self.com_target[:2]])
+                               self.slide, [self.slide_load], self.com_target[:2], [self.finish]])
 
 
 # the references' places in the NLP's parameter vector (References.vector)
@@ -118,6 +120,7 @@ REFERENCE.add("relaxation", 1)
 REFERENCE.add("slide", 2)                  # left, right
 REFERENCE.add("slide_load", 1)
 REFERENCE.add("com_target", 2)
+REFERENCE.add("finish", 1)
 N_REFERENCE = REFERENCE.size
 REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
 
@@ -436,8 +439,10 @@ class DCCProblem:
             "capture": (w_terminal, self.capture_point(fn)),
             "support": (wts.support_centre, costs.support_residual(R.get(ref, "settle"), X.get(fn, "com"),
                                                                    centroid)),
-            "terminal_com": (w_terminal_com, X.get(fn, "com")[0:2] - R.get(ref, "com_target")),
-            "terminal_support": (w_terminal_support, X.get(fn, "com")[0:2] - centroid[0:2]),
+            "terminal_com": (w_terminal_com, ca.sqrt(R.get(ref, "finish")) * (X.get(fn, "com")[0:2]
+                                                                              - R.get(ref, "com_target"))),
+            "terminal_support": (w_terminal_support, ca.sqrt(R.get(ref, "finish")) * (X.get(fn, "com")[0:2]
+                                                                                      - centroid[0:2])),
         }
         residuals = list(named.values())
         self.cost_names = list(named) + ["ground"]

@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from .mirror import Mirror
 from .ocp import REF_RELAXATION, DCCProblem, References, Solution
 from .planner_state import standing_state
 from .robot_model import GRAVITY
@@ -118,6 +119,7 @@ class PlanLibrary:
         self.problem = problem
         self.folder = Path(folder)
         self.fingerprint = problem_fingerprint(problem)
+        self._mirror: Mirror | None | bool = None       # lateral_image's reflection, built at first use
         self.entries = []
         for path in sorted(self.folder.glob("*.npz")) if self.folder.is_dir() else []:
             entry = Entry.load(path)
@@ -161,6 +163,34 @@ class PlanLibrary:
         best = max(self.entries, key=lambda e: float(np.dot(want, e.references[:2] - e.centroid)
                                                      / (np.linalg.norm(e.references[:2] - e.centroid) + 1e-12)))
         return best, self._guess(best, centroid)
+
+    def lateral_image(self, entry: Entry, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
+        """The mode search's second seed: the entry's mirror image across the heading, the same step
+        with the other foot first, as a guess moved under the centroid. That is the entry of the
+        mirrored direction (right for left) where there is one, a converged plan with its multipliers
+        (the shipped right-hand plans are solved from the mirror images of the left-hand ones,
+        ``dcc-planner plans --mirror``); for a direction that is its own image (ahead, back) the
+        entry reflected (core.mirror), its multipliers zero (they are not reflected); None for a
+        robot that is not symmetric.
+
+        Measured from a side walk's stall (docs/design.md, "The last step"): from the `right` entry
+        the trailing foot stepped in; from the `left` entry reflected, the same plan in 120 iterations
+        against 115, and in the walk it failed where the entry's solve had been kept."""
+        name = entry.name.replace("left", "#").replace("right", "left").replace("#", "right")
+        image = next((e for e in self.entries if e.name == name), None) if name != entry.name else None
+        if image is None:
+            if self._mirror is None:
+                try:
+                    self._mirror = Mirror(self.problem)
+                except ValueError:
+                    self._mirror = False
+            if self._mirror is False:
+                return None
+            w = self._mirror.plan(entry.w)
+            image = replace(entry, name=f"{entry.name} mirrored", w=w,
+                            centroid=self.problem.points(w[:self.problem.nx])[:2].mean(axis=1),
+                            lam_g=np.zeros_like(entry.lam_g), lam_x=np.zeros_like(entry.lam_x))
+        return image, self._guess(image, centroid)
 
     def _guess(self, entry: Entry, centroid: np.ndarray) -> Solution:
         w = self._translated(entry, centroid - entry.centroid)

@@ -21,6 +21,7 @@ from .contact_state import point_load_threshold
 from .goal_monitor import within_tolerance
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
+from .planner_state import standing_state
 from .robot_model import STANDARD_GRAVITY, quat_from_yaw, rotation_from_quat
 
 
@@ -81,6 +82,10 @@ class RecedingHorizonPlanner:
         q = self.robot.standing_configuration()
         # the orientation task's frame, relative to the feet's heading at the standing posture (eq. 62)
         self._frame_standing = self.robot.frame_placement(q, self.robot.settings.orientation_frame).rotation
+        # each foot's place (x, y) in the standing stance, relative to the mean contact point, at yaw 0
+        points = self.problem.points(standing_state(self.problem))[:2]
+        self._stance = {foot: points[:, idx].mean(axis=1) - points.mean(axis=1)
+                        for foot, idx in self.problem.feet_index.items()}
         self.previous: Solution | None = None
         self._since = 0       # knots elapsed since the start of the last converged plan
         self.prm = ComplementarityParameters.from_settings(self.settings.contact)
@@ -106,6 +111,14 @@ class RecedingHorizonPlanner:
         """(distance of the mean contact point to the goal, |feet yaw - goal yaw|)."""
         d = float(np.linalg.norm(self.centroid(chi) - [goal.x, goal.y]))
         return d, abs(wrap_angle(self.feet_yaw(chi) - goal.yaw))
+
+    def stance_error(self, chi: np.ndarray, goal: Goal) -> float:
+        """How far the foot farthest from its place in the standing stance at the goal is from it (x, y)."""
+        points = self.problem.points(chi)[:2]
+        c, s = math.cos(goal.yaw), math.sin(goal.yaw)
+        Rz = np.array([[c, -s], [s, c]])
+        return max(float(np.linalg.norm(points[:, idx].mean(axis=1) - ([goal.x, goal.y] + Rz @ self._stance[foot])))
+                   for foot, idx in self.problem.feet_index.items())
 
     def references(self, chi: np.ndarray, goal: Goal, first: bool = False) -> References:
         """The mean-contact-point target a bounded step ahead towards the goal; CoM velocity; yaw.
@@ -142,10 +155,19 @@ class RecedingHorizonPlanner:
         # near the goal the feet are asked to land and share the load (the settle costs fade in): a foot hovering
         # over the goal costs (57) no more than one standing there (measured: TALOS 2 cm from its goal
         # held a foot up; the side walk hovered its right foot for 6 s). Near its yaw too: a turn in
-        # place is at its goal's position all along, and its feet turn only by stepping
+        # place is at its goal's position all along, and its feet turn only by stepping. And only as the
+        # feet come to their places in the standing stance at the goal (targets.settle_stance): a walk
+        # to the side stood 5 cm from its goal on feet 0.27 m apart, where the settle costs made the
+        # trailing foot's last step in cost more than standing (docs/design.md, "The last step")
         near = max(dist / tgt.settle_distance if tgt.settle_distance > 0 else 0.0,
                    abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0)
-        settle = max(0.0, 1.0 - near)
+        stance = self.stance_error(chi, goal) / tgt.settle_stance if tgt.settle_stance > 0 else 0.0
+        settle = max(0.0, 1.0 - max(near, stance))
+        # the horizon's end at the goal, standing over the feet (weights.terminal_com, terminal_support),
+        # as the goal nears in position and yaw, whatever the stance: measured with them at every
+        # distance, the walk ahead failed its solves 0.8 m from the goal
+        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0,
+                                    abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0))
         # where the CoM is to be at the horizon's end: as far towards the goal as the desired speed
         # takes it in the horizon, and no farther than the goal (weights.terminal_com)
         com = self.problem.X.get_np(chi, "com")[:2]
@@ -156,7 +178,7 @@ class RecedingHorizonPlanner:
         return References(centroid_target=target, foot_yaw=yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle,
-                          com_target=com_target)
+                          com_target=com_target, finish=finish)
 
     # ------------------------------------------------------------------ solving
     def _first_guess(self, chi0: np.ndarray, mode: str | None = None) -> Solution:
@@ -321,9 +343,18 @@ class RecedingHorizonPlanner:
 
     def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
         """The stalled cycle solved again from a seed, one a search, in turn: with
-        ``mode_search.library_seed`` first the shipped plan of the goal's direction (_library_seed),
-        then from its own plan through the sliding-gate continuation of the less loaded foot, then
-        of the other (_sliding_gate).
+        ``mode_search.library_seed`` first the shipped plan of the goal's direction moved under the
+        robot (plan_library.nearest_direction), then its mirror image, the same step with the other
+        foot first (plan_library.lateral_image); then from its own plan through the sliding-gate
+        continuation of the less loaded foot, then of the other (_sliding_gate).
+
+        A shipped plan is a converged step of the same problem from standing, whose contact modes
+        change along the horizon: the CoM goes over one foot, the other unloads, lifts and lands.
+        Measured: from the stance where the walk to the left stood (the CoM between feet 0.13 m
+        apart), the solve from the `left` plan lifted the left foot, 163.0 against the warm plan's
+        188.7; from where it stood on feet 0.27 m apart, 5 cm from its goal, the solve from the
+        `right` plan stepped the trailing right foot in (docs/design.md, "The mode search from a
+        shipped plan", "The last step"). The solver still puts the foot where the costs want it.
 
         A contact mode is a local minimum of the NLP where the foot that would step is down: on the
         ground the planar DCC's gate has no derivative towards lifting while the foot does not move,
@@ -337,11 +368,14 @@ class RecedingHorizonPlanner:
         self._stalled_cycles = 0
         ms = self.settings.mode_search
         library = self.library if ms.library_seed else None
-        seeds = (["library"] if library is not None and library.entries else []) + ["less loaded", "more loaded"]
-        seed = seeds[self._searches % len(seeds)]
+        nearest = library.nearest_direction(refs, self.centroid(chi)) if library is not None else None
+        image = library.lateral_image(nearest[0], self.centroid(chi)) if nearest is not None else None
+        seeds = [(f"library {entry.name}", guess) for entry, guess in filter(None, (nearest, image))]
+        seeds += [("less loaded", None), ("more loaded", None)]
+        seed, guess = seeds[self._searches % len(seeds)]
         self._searches += 1
-        if seed == "library":
-            tried, seed = self._library_seed(chi, refs, library)
+        if guess is not None:
+            tried = self.problem.solve(chi, refs, guess=guess, budget=True)
             spent_s, spent_it = tried.solve_time_s, tried.iterations
         else:
             tried, seed, spent_s, spent_it = self._sliding_gate(chi, refs, sol, seed == "less loaded")
@@ -353,16 +387,6 @@ class RecedingHorizonPlanner:
         best.extra["mode_search"] = {"cost": sol.cost, "found_cost": {seed: tried.cost if tried.success else None},
                                      "kept": seed if keep else None, "iterations": spent_it, "time_s": spent_s}
         return best
-
-    def _library_seed(self, chi: np.ndarray, refs: References, library: PlanLibrary) -> tuple[Solution, str]:
-        """The cycle solved from the shipped first plan of the nearest direction, moved under the robot:
-        a converged step of the same problem from standing, whose contact modes change along the
-        horizon. Measured: from the stance where the walk to the left stood (the CoM between feet
-        0.13 m apart), the solve from it lifted the left foot and the plan cost 163.0 against the
-        warm plan's 188.7; the solver put the foot 0.13 m out, where the entry's step from standing
-        had been 0.19 m (docs/design.md, "The mode search from a shipped plan")."""
-        entry, guess = library.nearest_direction(refs, self.centroid(chi))
-        return self.problem.solve(chi, refs, guess=guess, budget=True), f"library {entry.name}"
 
     def _sliding_gate(self, chi: np.ndarray, refs: References, sol: Solution, less_loaded: bool
                       ) -> tuple[Solution, str, float, int]:

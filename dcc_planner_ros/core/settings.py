@@ -230,6 +230,11 @@ class TargetSettings:
                                         "support_centre fade in", unit="m", lo=0.0, hi=10.0)
     settle_yaw: float = param(0.5, "yaw error to the goal within which they fade in too (a turn in place "
                                    "steps)", unit="rad", lo=0.0, hi=3.2)
+    finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
+                                        "fade in, within settle_yaw of its yaw too (0: on at every distance)", unit="m", lo=0.0, hi=10.0)
+    settle_stance: float = param(0.0, "distance of the farther foot from its place in the standing stance at "
+                                      "the goal within which they fade in too (0: not used; the last step in)",
+                                 unit="m", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
                                     "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
