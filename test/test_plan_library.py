@@ -94,11 +94,13 @@ def test_the_mode_search_seed_is_the_plan_of_the_goal_direction_moved_under_the_
     assert first == pytest.approx(c, abs=1e-9)
 
 
-@pytest.mark.parametrize("direction, image_name", [("left", "right"), ("ahead", "ahead mirrored")])
+@pytest.mark.parametrize("direction, image_name", [("left", "right"), ("ahead", "ahead mirrored"),
+                                                     ("ahead-left", "ahead-left mirrored")])
 def test_the_mode_search_second_seed_is_the_goal_direction_plan_reflected(icub_problem, direction, image_name):
     """The seed after the goal direction's (plan_library.lateral_image): its mirror image across the
     heading, a plan of the same problem in which the other foot steps first, under the centroid: the
-    shipped entry of the mirrored direction (solved from the reflection), or the reflection itself."""
+    shipped entry of the mirrored direction (solved from the reflection), or the reflection itself
+    where that entry steps the same foot first (the shipped ahead-right plan is a cold start's)."""
     P = icub_problem
     library = PlanLibrary(P, PLANS_DIR)
     c = np.array([0.7, 0.3])

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .contact_state import load_threshold
 from .mirror import Mirror
 from .ocp import REF_RELAXATION, DCCProblem, References, Solution
 from .planner_state import standing_state
@@ -167,17 +168,19 @@ class PlanLibrary:
     def lateral_image(self, entry: Entry, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
         """The mode search's second seed: the entry's mirror image across the heading, the same step
         with the other foot first, as a guess moved under the centroid. That is the entry of the
-        mirrored direction (right for left) where there is one, a converged plan with its multipliers
-        (the shipped right-hand plans are solved from the mirror images of the left-hand ones,
-        ``dcc-planner plans --mirror``); for a direction that is its own image (ahead, back) the
-        entry reflected (core.mirror), its multipliers zero (they are not reflected); None for a
-        robot that is not symmetric.
+        mirrored direction (right for left) where there is one whose other foot steps first, a
+        converged plan with its multipliers (the shipped `right` plan is solved from the reflected
+        `left` one, ``dcc-planner plans --mirror``); else, and for a direction that is its own image
+        (ahead, back), the entry reflected (core.mirror), its multipliers zero (they are not
+        reflected); None for a robot that is not symmetric.
 
         Measured from a side walk's stall (docs/design.md, "The last step"): from the `right` entry
-        the trailing foot stepped in; from the `left` entry reflected, the same plan in 120 iterations
-        against 115, and in the walk it failed where the entry's solve had been kept."""
+        the trailing foot stepped in (115 iterations); from the `left` entry reflected, the same
+        plan (120 iterations)."""
         name = entry.name.replace("left", "#").replace("right", "left").replace("#", "right")
         image = next((e for e in self.entries if e.name == name), None) if name != entry.name else None
+        if image is not None and self.first_unloaded(image) == self.first_unloaded(entry):
+            image = None      # a cold start's plan of that direction, not solved from the mirror image
         if image is None:
             if self._mirror is None:
                 try:
@@ -191,6 +194,16 @@ class PlanLibrary:
                             centroid=self.problem.points(w[:self.problem.nx])[:2].mean(axis=1),
                             lam_g=np.zeros_like(entry.lam_g), lam_x=np.zeros_like(entry.lam_x))
         return image, self._guess(image, centroid)
+
+    def first_unloaded(self, entry: Entry) -> str | None:
+        """The foot whose load first falls under contact_state's threshold along the entry's plan (the
+        foot that steps first), or None if neither does."""
+        P = self.problem
+        X, _ = P.unpack(entry.w)
+        fz = P.X.get_np(X, "f")[:, 2, :]
+        threshold = load_threshold(P.robot.mass)
+        first = {foot: np.flatnonzero(fz[:, idx].sum(axis=1) < threshold) for foot, idx in P.feet_index.items()}
+        return min(((k[0], foot) for foot, k in first.items() if k.size), default=(None, None))[1]
 
     def _guess(self, entry: Entry, centroid: np.ndarray) -> Solution:
         w = self._translated(entry, centroid - entry.centroid)
