@@ -123,10 +123,10 @@ dcc_planner:
       settle_distance: 0.3
       # yaw error to the goal within which they fade in too (a turn in place steps) [rad]
       settle_yaw: 0.5
-      # distance to the goal within which terminal_com and terminal_support fade in, within settle_yaw of its yaw too (0: on at every distance) [m]
-      finish_distance: 0.5
-      # distance of the farther foot from its place in the standing stance at the goal within which they fade in too (0: not used; the last step in) [m]
+      # distance of the farther foot from its place in the standing stance at the goal within which the settle costs fade in too (0: not used; the last step in) [m]
       settle_stance: 0.0
+      # distance to the goal within which terminal_com and terminal_support fade in, within settle_yaw of its yaw too (0: at every distance) [m]
+      finish_distance: 0.5
       # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]
@@ -199,7 +199,7 @@ dcc_planner:
       progress: 0.01
       # a fall of the yaw error that counts as progress [rad]
       progress_yaw: 0.02
-      # the first search of a stall solves the cycle from the shipped first plan of the nearest direction, moved under the robot; the next ones through the sliding gate of each foot in turn
+      # the first search of a stall solves the cycle from the shipped first plan of the nearest direction, moved under the robot, the second from its mirror image; the next ones through the sliding gate of each foot in turn
       library_seed: false
       # the sliding gate of the seeded foot on the ground in the continuation (complementarity.foot_planar_dcc)
       slide: 0.3

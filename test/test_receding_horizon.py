@@ -106,6 +106,20 @@ def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(
         == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance, abs=1e-9)
 
 
+def test_the_horizon_end_costs_fade_in_within_the_finish_distance_and_the_settle_yaw(problem):
+    """The reference 'finish' (weights.terminal_com, terminal_support): 1 at the goal, falling linearly
+    to 0 at targets.finish_distance from it and at settle_yaw from its yaw, whatever the stance."""
+    planner = RecedingHorizonPlanner(problem)
+    tgt = problem.settings.targets
+    chi = standing_state(problem)
+    c = planner.centroid(chi)
+    yaw = planner.feet_yaw(chi)
+    assert planner.references(chi, Goal(c[0], c[1], yaw)).finish == pytest.approx(1.0)
+    assert planner.references(chi, Goal(c[0] + tgt.finish_distance / 2, c[1], yaw)).finish == pytest.approx(0.5)
+    assert planner.references(chi, Goal(c[0], c[1] - 2 * tgt.finish_distance, yaw)).finish == 0.0
+    assert planner.references(chi, Goal(c[0], c[1], yaw + tgt.settle_yaw / 4)).finish == pytest.approx(0.75, abs=1e-6)
+
+
 def test_goal_errors_at_the_standing_start(problem):
     planner = RecedingHorizonPlanner(problem)
     chi = standing_state(problem)

@@ -46,9 +46,12 @@ class Mirror:
         names = list(robot.joint_names)
         # contact points: the other foot's point at the mirrored place in its sole frame
         points = robot.contact_points
-        self.point_perm = np.array([next(j for j, b in enumerate(points)
-                                         if b.foot != a.foot and np.allclose(b.position, M @ a.position))
-                                    for a in points])
+        perm = [next((j for j, b in enumerate(points)
+                      if b.foot != a.foot and np.allclose(b.position, M @ a.position)), None) for a in points]
+        if None in perm:
+            raise ValueError(f"{robot.settings.name} is not symmetric: contact point {perm.index(None)} has no "
+                             "mirror image on the other foot")
+        self.point_perm = np.array(perm)
         # joints: each one's image and sign, from the kinematics
         chi0 = standing_state(problem)
         p_B, rho, s0 = (problem.X.get_np(chi0, k) for k in ("p_B", "rho", "s"))

@@ -106,8 +106,9 @@ class Entry:
 
 
 def _relative_references(vector: np.ndarray, centroid: np.ndarray) -> np.ndarray:
-    """The references with the centroid target relative to the centroid, without the relaxation and
-    the sliding gate (the continuations' parameters, and the vector's last entries)."""
+    """The references with the centroid target relative to the centroid, up to the relaxation: without
+    the continuations' parameters (relaxation, sliding gate and its load) and the horizon-end ones
+    (com_target, finish), the vector's last entries."""
     v = np.array(vector[:REF_RELAXATION], dtype=float)
     v[:2] -= centroid
     return v
@@ -120,7 +121,8 @@ class PlanLibrary:
         self.problem = problem
         self.folder = Path(folder)
         self.fingerprint = problem_fingerprint(problem)
-        self._mirror: Mirror | None | bool = None       # lateral_image's reflection, built at first use
+        self._mirror: Mirror | None = None       # lateral_image's reflection, built at first use
+        self._symmetric = True                   # False once Mirror has found the robot not symmetric
         self.entries = []
         for path in sorted(self.folder.glob("*.npz")) if self.folder.is_dir() else []:
             entry = Entry.load(path)
@@ -182,12 +184,12 @@ class PlanLibrary:
         if image is not None and self.first_unloaded(image) == self.first_unloaded(entry):
             image = None      # a cold start's plan of that direction, not solved from the mirror image
         if image is None:
-            if self._mirror is None:
+            if self._mirror is None and self._symmetric:
                 try:
                     self._mirror = Mirror(self.problem)
                 except ValueError:
-                    self._mirror = False
-            if self._mirror is False:
+                    self._symmetric = False
+            if self._mirror is None:
                 return None
             w = self._mirror.plan(entry.w)
             image = replace(entry, name=f"{entry.name} mirrored", w=w,

@@ -367,15 +367,18 @@ class RecedingHorizonPlanner:
         checks and costs less than the cycle's own plan; else the cycle's plan is."""
         self._stalled_cycles = 0
         ms = self.settings.mode_search
-        library = self.library if ms.library_seed else None
-        nearest = library.nearest_direction(refs, self.centroid(chi)) if library is not None else None
-        image = library.lateral_image(nearest[0], self.centroid(chi)) if nearest is not None else None
-        seeds = [(f"library {entry.name}", guess) for entry, guess in filter(None, (nearest, image))]
-        seeds += [("less loaded", None), ("more loaded", None)]
-        seed, guess = seeds[self._searches % len(seeds)]
+        library = self.library if ms.library_seed and self.library is not None and self.library.entries else None
+        seeds = (["library", "library image"] if library is not None else []) + ["less loaded", "more loaded"]
+        seed = seeds[self._searches % len(seeds)]
         self._searches += 1
-        if guess is not None:
-            tried = self.problem.solve(chi, refs, guess=guess, budget=True)
+        found = None
+        if seed.startswith("library"):
+            found = library.nearest_direction(refs, self.centroid(chi))
+            if seed == "library image":
+                found = library.lateral_image(found[0], self.centroid(chi))
+            seed = "more loaded" if found is None else f"library {found[0].name}"   # no image: not symmetric
+        if found is not None:
+            tried = self.problem.solve(chi, refs, guess=found[1], budget=True)
             spent_s, spent_it = tried.solve_time_s, tried.iterations
         else:
             tried, seed, spent_s, spent_it = self._sliding_gate(chi, refs, sol, seed == "less loaded")

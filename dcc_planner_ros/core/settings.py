@@ -230,11 +230,12 @@ class TargetSettings:
                                         "support_centre fade in", unit="m", lo=0.0, hi=10.0)
     settle_yaw: float = param(0.5, "yaw error to the goal within which they fade in too (a turn in place "
                                    "steps)", unit="rad", lo=0.0, hi=3.2)
-    finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
-                                        "fade in, within settle_yaw of its yaw too (0: on at every distance)", unit="m", lo=0.0, hi=10.0)
     settle_stance: float = param(0.0, "distance of the farther foot from its place in the standing stance at "
-                                      "the goal within which they fade in too (0: not used; the last step in)",
-                                 unit="m", lo=0.0, hi=10.0)
+                                      "the goal within which the settle costs fade in too (0: not used; the "
+                                      "last step in)", unit="m", lo=0.0, hi=10.0)
+    finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
+                                        "fade in, within settle_yaw of its yaw too (0: at every distance)",
+                                   unit="m", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
                                     "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
@@ -315,8 +316,9 @@ class ModeSearchSettings:
     progress_yaw: float = param(0.02, "a fall of the yaw error that counts as progress", unit="rad",
                                 lo=0.0, hi=3.2)
     library_seed: bool = param(False, "the first search of a stall solves the cycle from the shipped first "
-                                     "plan of the nearest direction, moved under the robot; the next "
-                                     "ones through the sliding gate of each foot in turn")
+                                     "plan of the nearest direction, moved under the robot, the second "
+                                     "from its mirror image; the next ones through the sliding gate of "
+                                     "each foot in turn")
     slide: float = param(0.3, "the sliding gate of the seeded foot on the ground in the continuation "
                               "(complementarity.foot_planar_dcc)", lo=0.0, hi=1.0)
     slide_loads: list = param([0.5, 0.2, 0.1], "the continuation's steps: the seeded foot's load, as a share "
