@@ -67,7 +67,7 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
 def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     """ground_contact and support_centre (the reference 'settle') fade in within settle_distance of
     the goal and within settle_yaw of its yaw, both: a turn in place, at its goal's position from
-    the start, is not asked to stand."""
+    the start, is not asked to stand. The horizon-end costs fade in so too, within finish_distance."""
     planner = RecedingHorizonPlanner(problem)
     tgt = problem.settings.targets
     chi = standing_state(problem)
@@ -78,6 +78,12 @@ def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     assert planner.references(chi, Goal(c[0] + 1.0, c[1], yaw)).settle == 0.0
     half = planner.references(chi, Goal(c[0] + tgt.settle_distance / 4, c[1], yaw + tgt.settle_yaw / 2))
     assert half.settle == pytest.approx(0.5, abs=1e-9)
+    # the horizon-end costs (the reference 'finish': weights.terminal_com, terminal_support) likewise,
+    # within finish_distance of the goal and settle_yaw of its yaw, whatever the stance
+    assert planner.references(chi, Goal(c[0], c[1], yaw)).finish == pytest.approx(1.0)
+    assert planner.references(chi, Goal(c[0] + tgt.finish_distance / 2, c[1], yaw)).finish == pytest.approx(0.5)
+    assert planner.references(chi, Goal(c[0], c[1] - 2 * tgt.finish_distance, yaw)).finish == 0.0
+    assert planner.references(chi, Goal(c[0], c[1], yaw + tgt.settle_yaw / 4)).finish == pytest.approx(0.75, abs=1e-6)
 
 
 def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(icub, icub_settings, icub_symbolic):
@@ -104,20 +110,6 @@ def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(
     # without it (0, the shipped config) the stance does not count
     assert RecedingHorizonPlanner(DCCProblem(icub, icub_settings, icub_symbolic)).references(chi, aside).settle \
         == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance, abs=1e-9)
-
-
-def test_the_horizon_end_costs_fade_in_within_the_finish_distance_and_the_settle_yaw(problem):
-    """The reference 'finish' (weights.terminal_com, terminal_support): 1 at the goal, falling linearly
-    to 0 at targets.finish_distance from it and at settle_yaw from its yaw, whatever the stance."""
-    planner = RecedingHorizonPlanner(problem)
-    tgt = problem.settings.targets
-    chi = standing_state(problem)
-    c = planner.centroid(chi)
-    yaw = planner.feet_yaw(chi)
-    assert planner.references(chi, Goal(c[0], c[1], yaw)).finish == pytest.approx(1.0)
-    assert planner.references(chi, Goal(c[0] + tgt.finish_distance / 2, c[1], yaw)).finish == pytest.approx(0.5)
-    assert planner.references(chi, Goal(c[0], c[1] - 2 * tgt.finish_distance, yaw)).finish == 0.0
-    assert planner.references(chi, Goal(c[0], c[1], yaw + tgt.settle_yaw / 4)).finish == pytest.approx(0.75, abs=1e-6)
 
 
 def test_goal_errors_at_the_standing_start(problem):
