@@ -20,7 +20,8 @@ import numpy as np
 
 from ..core.mirror import Mirror
 from ..core.ocp import DCCProblem, Solution
-from ..core.plan_library import DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, problem_fingerprint
+from ..core.plan_library import (DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, mirrored_direction,
+                                 problem_fingerprint)
 from ..core.planner_state import standing_state
 from ..core.receding_horizon import MAX_COM_ERROR, Goal, RecedingHorizonPlanner
 from ..core.robot_model import RobotModel
@@ -52,9 +53,9 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
             # differs from the one towards (1, 0)
             x, y = (round(distance * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
-            if mirror and _mirrored_name(name) != name:
+            if mirror and mirrored_direction(name) != name:
                 sol = _from_entry(planner, chi, Goal(x, y, 0.0),
-                                  (guesses or folder) / f"{settings.robot.name}-{_mirrored_name(name)}.npz", mirror=True)
+                                  (guesses or folder) / f"{settings.robot.name}-{mirrored_direction(name)}.npz", mirror=True)
             elif guesses is not None:
                 sol = _from_entry(planner, chi, Goal(x, y, 0.0), guesses / f"{settings.robot.name}-{name}.npz")
             else:
@@ -79,11 +80,6 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                                                   (f" (checks {check})" if check is not None else "")))
         records.append(record)
     return records
-
-
-def _mirrored_name(name: str) -> str:
-    """The direction's mirror image in the sagittal plane: right for left, ahead-right for ahead-left."""
-    return name.replace("left", "#").replace("right", "left").replace("#", "right")
 
 
 def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:

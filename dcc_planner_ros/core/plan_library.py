@@ -43,6 +43,13 @@ PLANS_DIR = CONFIG_DIR / "plans"
 DIRECTIONS = {"ahead": 0.0, "ahead-left": math.pi / 4, "left": math.pi / 2, "back-left": 3 * math.pi / 4,
               "back": math.pi, "back-right": -3 * math.pi / 4, "right": -math.pi / 2,
               "ahead-right": -math.pi / 4}
+
+
+def mirrored_direction(name: str) -> str:
+    """The direction's mirror image in the sagittal plane: right for left, ahead-right for ahead-left."""
+    return name.replace("left", "#").replace("right", "left").replace("#", "right")
+
+
 GOAL_DISTANCES = (1.0, 0.5, 2.0)
 """How far each shipped plan's goal is [m], in the order tried: beyond the settle and slow-down
 distances, so that the references are the same up to rounding, to which the cold start is
@@ -179,7 +186,7 @@ class PlanLibrary:
         Measured from a side walk's stall (docs/design.md, "The last step"): from the `right` entry
         the trailing foot stepped in (115 iterations); from the `left` entry reflected, the same
         plan (120 iterations)."""
-        name = entry.name.replace("left", "#").replace("right", "left").replace("#", "right")
+        name = mirrored_direction(entry.name)
         image = next((e for e in self.entries if e.name == name), None) if name != entry.name else None
         if image is not None and self.first_unloaded(image) == self.first_unloaded(entry):
             image = None      # a cold start's plan of that direction, not solved from the mirror image

@@ -115,8 +115,7 @@ class RecedingHorizonPlanner:
     def stance_error(self, chi: np.ndarray, goal: Goal) -> float:
         """How far the foot farthest from its place in the standing stance at the goal is from it (x, y)."""
         points = self.problem.points(chi)[:2]
-        c, s = math.cos(goal.yaw), math.sin(goal.yaw)
-        Rz = np.array([[c, -s], [s, c]])
+        Rz = rotation_from_quat(quat_from_yaw(goal.yaw))[:2, :2]
         return max(float(np.linalg.norm(points[:, idx].mean(axis=1) - ([goal.x, goal.y] + Rz @ self._stance[foot])))
                    for foot, idx in self.problem.feet_index.items())
 
@@ -159,15 +158,14 @@ class RecedingHorizonPlanner:
         # feet come to their places in the standing stance at the goal (targets.settle_stance): a walk
         # to the side stood 5 cm from its goal on feet 0.27 m apart, where the settle costs made the
         # trailing foot's last step in cost more than standing (docs/design.md, "The last step")
-        near = max(dist / tgt.settle_distance if tgt.settle_distance > 0 else 0.0,
-                   abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0)
+        near_yaw = abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0
+        near = max(dist / tgt.settle_distance if tgt.settle_distance > 0 else 0.0, near_yaw)
         stance = self.stance_error(chi, goal) / tgt.settle_stance if tgt.settle_stance > 0 else 0.0
         settle = max(0.0, 1.0 - max(near, stance))
         # the horizon's end at the goal, standing over the feet (weights.terminal_com, terminal_support),
         # as the goal nears in position and yaw, whatever the stance: measured with them at every
         # distance, the walk ahead failed its solves 0.8 m from the goal
-        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0,
-                                    abs(turn) / tgt.settle_yaw if tgt.settle_yaw > 0 else 0.0))
+        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0, near_yaw))
         # where the CoM is to be at the horizon's end: as far towards the goal as the desired speed
         # takes it in the horizon, and no farther than the goal (weights.terminal_com)
         com = self.problem.X.get_np(chi, "com")[:2]
