@@ -10,7 +10,10 @@ of its newest plan) is a SimulatedRobot, which the mock robot with physics drive
 messages in the same way.
 
 Between two knots the references are the plan's forward-Euler line (37) of every state
-(sim/plan_reference.py). A `log` (apps/sim.py's SimLog) receives the goal, every cycle's state and
+(sim/plan_reference.py). A foot the plan puts down is in stance for the controller once the ground
+pushes it (SimulatedRobot.touch_down); until then it keeps descending: measured on a 1 m walk's
+plans, the swinging soles were 2-14 mm above the ground at the planned touch-downs (7-16 mm without
+their velocities fed forward), and, held there rigid, the robot fell onto them 11-68 ms later. A `log` (apps/sim.py's SimLog) receives the goal, every cycle's state and
 plan, and the simulated state, torques and ground forces every ``log_every`` control steps.
 """
 
@@ -24,7 +27,8 @@ import numpy as np
 
 from ..core.contact_state import feet_down, load_threshold
 from ..core.goal_monitor import GoalMonitor
-from ..core.planner_state import forces_at, state_from_estimate
+from ..core.robot_model import STANDARD_GRAVITY
+from ..core.plan_data import BaseSample, JointSample
 from ..core.planning_core import PlanningCore
 from ..core.receding_horizon import Goal
 from ..core.settings import Settings
@@ -36,6 +40,12 @@ ARMATURE = 0.01
 """The joints' rotor inertia [kg m^2], in the simulation and in the controller's model alike."""
 FALLEN = 0.8
 """A base lower than this fraction of its standing height has fallen."""
+TOUCH_LOAD = 0.02
+"""A planned touch-down is made when the ground pushes the sole with this fraction of the weight."""
+LATE_TOUCHDOWN_DEPTH = 0.01
+"""A late foot is tracked to its planned placement this much lower [m] ..."""
+LATE_TOUCHDOWN_SPEED = 0.1
+"""... descending at this speed [m/s] until it touches."""
 
 
 @dataclass
@@ -80,6 +90,7 @@ class SimulatedRobot:
         self.t = 0.0                     # simulated time from the start [s]
         self.log, self.log_every, self.t0_ns = log, log_every, t0_ns
         self._steps = 0
+        self.contact = {"left": True, "right": True}     # the feet the ground carries (touch_down)
 
     def estimate(self):
         """(p_B, rho (w, x, y, z), s, v_B, omega (base frame), s_dot) now, as an estimator gives them."""
@@ -87,11 +98,39 @@ class SimulatedRobot:
         p_B, rho, s = self.robot.planner_state(q)
         return p_B, rho, s, v[:3], v[3:6], v[6:][self.robot.joint_index]
 
+    def samples(self, stamp_ns: int) -> tuple[JointSample, BaseSample]:
+        """The estimate as the node receives it (its joint states and odometry), stamped `stamp_ns`."""
+        p_B, rho, s, v_B, omega, s_dot = self.estimate()
+        return (JointSample(s, s_dot, stamp_ns),
+                BaseSample(p_B, rho, v_B, omega, "world", "base", stamp_ns))
+
+    def touch_down(self, ref, sole_forces: dict):
+        """`ref` with a foot that the plan has put down, but that has not yet touched the ground,
+        still swinging: towards its planned placement lowered by LATE_TOUCHDOWN_DEPTH at
+        LATE_TOUCHDOWN_SPEED, with no force, until the ground pushes it with TOUCH_LOAD of the
+        weight. A foot held rigid in the air (the stance rows of the controller) would wait there
+        for the robot to fall onto it, the plan's forces on it unrealisable meanwhile."""
+        touch = TOUCH_LOAD * self.robot.mass * STANDARD_GRAVITY
+        for foot, idx in self.wbc.feet_index.items():
+            if not ref.stance[foot]:
+                self.contact[foot] = False
+                continue
+            if not self.contact[foot] and sole_forces[foot][2] > touch:
+                self.contact[foot] = True
+            if not self.contact[foot]:
+                ref.stance[foot] = False
+                ref.forces[:, idx] = 0.0
+                placement = ref.foot_placement[foot].copy()
+                placement.translation = placement.translation - np.array([0.0, 0.0, LATE_TOUCHDOWN_DEPTH])
+                ref.foot_placement[foot] = placement
+                ref.foot_velocity[foot] = np.array([0.0, 0.0, -LATE_TOUCHDOWN_SPEED, 0.0, 0.0, 0.0])
+        return ref
+
     def track(self, plan, duration: float) -> None:
         """`duration` seconds of simulated time tracking `plan` from its stamp (now)."""
         sim, wbc, feet = self.sim, self.wbc, self.wbc.feet_index
         for j in range(int(round(duration / self.h))):
-            ref = self.reference.at(plan, j * self.h)
+            ref = self.touch_down(self.reference.at(plan, j * self.h), sim.sole_contact_forces())
             qs, vs = sim.state()
             tau, _ = wbc.torques(qs, vs, ref)
             sim.data.ctrl[:] = tau
@@ -133,14 +172,12 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
     monitor = GoalMonitor(settings.walk)
     if log is not None:
         log.goal(goal, t0_ns)
-    plan_X = None
     for cycle in range(max_cycles):
-        forces = forces_at(P, plan_X, P.dt * advance) if plan_X is not None else None
-        chi = state_from_estimate(P, *body.estimate(), forces)
+        stamp_ns = t0_ns + int(round(body.t * 1e9))
+        chi = core.state(*body.samples(stamp_ns), stamp_ns)
         t0 = time.perf_counter()
-        r = core.advance(chi, goal, t0_ns + int(round(body.t * 1e9)))
+        r = core.advance(chi, goal, stamp_ns)
         solve_wall = time.perf_counter() - t0
-        plan_X = r.X
         if log is not None:
             log.cycle(chi, r.plan, holding=r.info["mode"] == "standing")
         dist, yaw = planner.goal_errors(chi, goal)

@@ -6,8 +6,8 @@ centroidal momentum linear too, from one knot's to the next's, with the momentum
 acceleration and the angular momentum's rate (39)-(40): tracking each interval's constant velocities
 brought the robot to a knot with the previous interval's momentum (docs/design.md, "Planning from
 the simulated state"). A plan without momentum gives the CoM line's slope as its velocity. A foot is in stance while all its planned points are within ``STANCE_HEIGHT`` of the ground; else
-it swings, tracked to the plan's sole placement (forward kinematics of the reference joints), and
-carries no force.
+it swings, tracked to the plan's sole placement (forward kinematics of the reference joints) with
+the placement's slope between the knots as its velocity, and carries no force.
 
 The same reference serves ``dcc-planner sim`` (a PlanData from the planner) and the mock robot
 with physics (a PlanData rebuilt from the node's messages by msg_conversion).
@@ -33,6 +33,7 @@ class PlanReference:
         self.robot, self.wbc = robot, wbc
         self.data = wbc.model.createData()
         self._order: dict[tuple, np.ndarray] = {}
+        self._velocity_key, self._velocity = None, {}
 
     def _order_of(self, names: list, wanted: list, what: str) -> np.ndarray:
         """The plan's columns of `names` in the order `wanted` (the robot's joints or points)."""
@@ -69,9 +70,11 @@ class PlanReference:
         stance, placement = {}, {}
         for foot, idx in self.wbc.feet_index.items():
             stance[foot] = bool(points[idx, 2].max() < STANCE_HEIGHT)
+            placement[foot] = data.oMf[self.wbc.foot_frame_ids[foot]].copy()
             if not stance[foot]:
                 forces[:, idx] = 0.0
-                placement[foot] = data.oMf[self.wbc.foot_frame_ids[foot]].copy()
+        base_rotation = data.oMi[1].rotation.copy()
+        velocity = self._sole_velocities(plan, k, cols)       # (moves self.data to the knots)
         if plan.momentum is not None:
             h, h_rate, m = line(plan.momentum), (plan.momentum[k + 1] - plan.momentum[k]) / dt, robot.mass
             extra = dict(com_velocity=h[:3] / m, com_acceleration=h_rate[:3] / m,
@@ -79,5 +82,26 @@ class PlanReference:
         else:
             extra = dict(com_velocity=(plan.com[k + 1] - plan.com[k]) / dt)
         return WholeBodyReference(joints=joints, joint_velocities=velocities, com=line(plan.com), forces=forces,
-                                  stance=stance, base_rotation=data.oMi[1].rotation.copy(),
-                                  foot_placement=placement, **extra)
+                                  stance=stance, base_rotation=base_rotation,
+                                  foot_placement=placement, foot_velocity=dict(velocity), **extra)
+
+    def _sole_velocities(self, plan: PlanData, k: int, cols: np.ndarray) -> dict:
+        """Each sole's twist (linear, angular; world) over the plan's interval k: the slope of its
+        placement from knot k to k + 1 (the soles of the knots' configurations), so that a swinging
+        foot is tracked with its velocity fed forward and does not lag its placement."""
+        key = (plan.stamp_ns, id(plan), k)
+        if self._velocity_key != key:
+            robot, model, data = self.robot, self.wbc.model, self.data
+            dt = float(plan.t[k + 1] - plan.t[k])
+            soles = []
+            for j in (k, k + 1):
+                rho = plan.base_quaternions[j]
+                pin.framesForwardKinematics(model, data, robot.pin_configuration(
+                    plan.base_positions[j], rho / np.linalg.norm(rho), plan.joint_positions[j][cols]))
+                soles.append({foot: data.oMf[fid].copy() for foot, fid in self.wbc.foot_frame_ids.items()})
+            self._velocity = {foot: np.concatenate([(soles[1][foot].translation - soles[0][foot].translation) / dt,
+                                                    soles[0][foot].rotation @ pin.log3(soles[0][foot].rotation.T
+                                                                                       @ soles[1][foot].rotation) / dt])
+                              for foot in self.wbc.foot_frame_ids}
+            self._velocity_key = key
+        return self._velocity
