@@ -57,9 +57,9 @@ class SimRecord:
     com: np.ndarray
     com_ref: np.ndarray
     joints_error: float
-    normal_planned: dict
+    normal_planned: dict     # each foot's normal force in the plan, also while it has not yet touched down
     normal_simulated: dict
-    stance: dict
+    stance: dict             # the feet the controller holds on the ground (touch_down)
     corners: dict        # each sole box's bottom corners (4, 3), world
     q: np.ndarray | None = None     # the simulated configuration (Pinocchio's), for snapshots
 
@@ -130,7 +130,9 @@ class SimulatedRobot:
         """`duration` seconds of simulated time tracking `plan` from its stamp (now)."""
         sim, wbc, feet = self.sim, self.wbc, self.wbc.feet_index
         for j in range(int(round(duration / self.h))):
-            ref = self.touch_down(self.reference.at(plan, j * self.h), sim.sole_contact_forces())
+            ref = self.reference.at(plan, j * self.h)
+            planned = {f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()}   # the plan's, as tracked
+            ref = self.touch_down(ref, sim.sole_contact_forces())
             qs, vs = sim.state()
             tau, _ = wbc.torques(qs, vs, ref)
             sim.data.ctrl[:] = tau
@@ -144,7 +146,7 @@ class SimulatedRobot:
             self.result.records.append(SimRecord(
                 t=self.t, base=qs[:3].copy(), com=sim.com(),
                 com_ref=ref.com.copy(), joints_error=float(np.sqrt(np.mean((qs[7:] - ref.joints) ** 2))),
-                normal_planned={f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()},
+                normal_planned=planned,
                 normal_simulated={f: float(F[f][2]) for f in F}, stance=dict(ref.stance),
                 corners=sim.sole_corners(), q=qs.copy()))
             if qs[2] < FALLEN * self.result.standing_height and self.result.fell_at is None:
