@@ -13,8 +13,10 @@ Between two knots the references are the plan's forward-Euler line (37) of every
 (sim/plan_reference.py). A foot the plan puts down is in stance for the controller once the ground
 pushes it (SimulatedRobot.touch_down); until then it keeps descending: measured on a 1 m walk's
 plans, the swinging soles were 2-14 mm above the ground at the planned touch-downs (7-16 mm without
-their velocities fed forward), and, held there rigid, the robot fell onto them 11-68 ms later. A `log` (apps/sim.py's SimLog) receives the goal, every cycle's state and
-plan, and the simulated state, torques and ground forces every ``log_every`` control steps.
+their velocities fed forward), and, held there rigid, the robot fell onto them 11-68 ms later.
+
+A `log` (apps/sim.py's SimLog) receives the goal, every cycle's state and plan, and the simulated
+state, torques and ground forces every ``log_every`` control steps.
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ import numpy as np
 
 from ..core.contact_state import feet_down, load_threshold
 from ..core.goal_monitor import GoalMonitor
-from ..core.robot_model import STANDARD_GRAVITY
 from ..core.plan_data import BaseSample, JointSample
 from ..core.planning_core import PlanningCore
 from ..core.receding_horizon import Goal
+from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 from .physics_model import PhysicsModel
 from .plan_reference import PlanReference
@@ -129,10 +131,11 @@ class SimulatedRobot:
     def track(self, plan, duration: float) -> None:
         """`duration` seconds of simulated time tracking `plan` from its stamp (now)."""
         sim, wbc, feet = self.sim, self.wbc, self.wbc.feet_index
+        F = sim.sole_contact_forces()       # the ground's forces now; each step's are read after it
         for j in range(int(round(duration / self.h))):
             ref = self.reference.at(plan, j * self.h)
             planned = {f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()}   # the plan's, as tracked
-            ref = self.touch_down(ref, sim.sole_contact_forces())
+            ref = self.touch_down(ref, F)
             qs, vs = sim.state()
             tau, _ = wbc.torques(qs, vs, ref)
             sim.data.ctrl[:] = tau

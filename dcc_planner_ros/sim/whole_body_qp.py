@@ -38,15 +38,16 @@ LOCAL = pin.ReferenceFrame.LOCAL
 class WholeBodyGains:
     """Task weights and feedback gains of the controller.
 
-    The CoM weighs 300 and the posture 0.3: the plan's joints are the posture the controller falls
+    The CoM weighs 1000 and the posture 0.1: the plan's joints are the posture the controller falls
     back on, its CoM and momentum what it must give, since the next plan starts from them. Tracking
     the 1 m walk's plans open loop (40 cycles), a posture weight of 10 against a CoM weight of 100
     braked the CoM in double support before each lift-off (a horizontal force of -37 N where the
-    plan has +2 N, with the CoM task alone the momentum followed the plan's): the linear momentum
-    was 2.6 kg m/s RMS off the plan's at the windows' ends, 1.0 at 0.3 and 300; in the closed loop
-    the warm solves from the simulated states then mostly converged (docs/design.md, "The plans
-    through physics"). The base's orientation weighs 100. CoM gains of 20 and 5 instead of 100 and
-    20 let a standing iCub's base drift 4.5 cm in 5 s."""
+    plan has +2 N; with the CoM task alone the momentum followed the plan's): the linear momentum
+    was 2.59 kg m/s RMS off the plan's at the windows' ends, 0.55 at 0.1 and 1000, the joints 0.047
+    rad RMS off instead of 0.018; in the closed loop the warm solves from the simulated states then
+    mostly converged and the walk reached its goal (docs/design.md, "The whole walk in physics").
+    The base's orientation weighs 100. CoM gains of 20 and 5 instead of 100 and 20 let a standing
+    iCub's base drift 4.5 cm in 5 s."""
 
     com_weight: float = 1000.0
     com_kp: float = 100.0
@@ -230,9 +231,8 @@ class WholeBodyQP:
             # proxsuite's infeasibility test, warm-started from the previous step's solution, fires on
             # QPs that are feasible (measured on the 1 m walk: 9 of 4400 steps, each a torque spike
             # that unloaded the stance foot for a step); solved afresh from no guess they converge
-            qp = self._qps[key] = proxqp.dense.QP(self.nv + 3 * self.nc, A.shape[0], C.shape[0])
-            qp.settings.eps_abs = 1e-6
-            qp.settings.verbose = False
+            del self._qps[key]
+            qp, _ = self._qp(A.shape[0], C.shape[0], key)
             qp.init(H, c, A, b, C, lo, hi)
             qp.solve()
             self.resolved += 1
