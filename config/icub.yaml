@@ -67,8 +67,12 @@ dcc_planner:
       # bound M_v on the contact-point controls (x, y, z), eq. (50) [m/s]
       max_point_velocity: [2.0, 2.0, 5.0]
     limits:
-      # d_min: lateral distance of the left foot's mean point in the right foot's frame, no cross-steps (eq. 53) [m]
+      # d_min: lateral distance of the left foot's mean point in the right foot's frame, no cross-steps (eq. 53), for parallel feet [m]
       min_feet_distance: 0.1
+      # d_min of eq. (53) for feet whose headings differ by much more than feet_turn_scale; between, d_turned + (d_min - d_turned) exp(-(1 - cos dyaw) / (1 - cos feet_turn_scale)) [m]
+      min_feet_distance_turned: 0.1
+      # heading difference of the feet over which eq. (53)'s d_min falls from min_feet_distance towards min_feet_distance_turned (by 1/e at it) [rad]
+      feet_turn_scale: 0.3
       # M_hf: bound on the feet's mean-point height difference (eq. 54) [m]
       max_feet_height_difference: 0.04
       # x_zmin: lowest CoM height (eq. 55) [m]

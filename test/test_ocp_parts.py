@@ -6,7 +6,7 @@ numpy and Pinocchio, and each cost's gradient and each constraint group's Jacobi
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.ocp import DCCProblem, References
+from dcc_planner_ros.core.ocp import N_REFERENCE, DCCProblem, References
 from dcc_planner_ros.core.planner_state import standing_state
 
 STEP = 1e-6
@@ -131,3 +131,41 @@ def test_constraint_jacobian_matches_finite_differences(problem, point, name):
                           for e in np.eye(z0.size)])
     scale = np.maximum(1.0, np.abs(fd).max(axis=1, keepdims=True))
     assert np.all(np.abs(J - fd) <= 1e-5 * scale), (name, np.abs(J - fd).max())
+
+
+def test_feet_distance_bound_falls_as_the_feet_turn_apart(icub, icub_settings, icub_symbolic):
+    """(53)'s d_min is limits.min_feet_distance for parallel soles and falls towards
+    limits.min_feet_distance_turned as their headings part, by 1/e at limits.feet_turn_scale: the row
+    is the left foot's mean point's lateral distance in the right sole's frame (Pinocchio) less the
+    part of d_min above d_turned, bounded below by d_turned."""
+    d_par, d_turned, scale = 0.13, 0.10, 0.3
+    settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi",
+                                        "limits.min_feet_distance": d_par,
+                                        "limits.min_feet_distance_turned": d_turned,
+                                        "limits.feet_turn_scale": scale})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    row = P.g_slices["ineq"].start + P.nc               # (53), after the friction cones (49)
+    assert P.g_block_lb[row] == pytest.approx(d_turned)
+    hip_yaw = P.X.slices["s"].start + list(settings.robot.joints).index("l_hip_yaw")
+    left = [i for i, cp in enumerate(icub.contact_points) if cp.foot == "left"]
+    right = [i for i, cp in enumerate(icub.contact_points) if cp.foot == "right"]
+    bounds = []
+    for turn in (0.0, 0.15, scale, 0.6, 1.2):
+        chi = standing_state(P)
+        chi[hip_yaw] += turn
+        q = icub.pin_configuration(P.X.get_np(chi, "p_B"), P.X.get_np(chi, "rho"), P.X.get_np(chi, "s"))
+        R_left = icub.frame_placement(q, icub.foot_frames["left"]).rotation
+        R_right = icub.frame_placement(q, icub.foot_frames["right"]).rotation
+        points = P.points(chi[None, :])[0]
+        lateral = (R_right.T @ (points[:, left].mean(1) - points[:, right].mean(1)))[1]
+        cos_turn = float(R_left[:, 0] @ R_right[:, 0])
+        d_min = d_turned + (d_par - d_turned) * np.exp(-(1 - cos_turn) / (1 - np.cos(scale)))
+        # the knot rows read the interval's end (here the same state); they read no reference
+        g = np.asarray(P.constraints["ineq"](chi, np.zeros(P.nu), chi, np.zeros(N_REFERENCE),
+                                             P.frame_weights[0])).ravel()
+        assert g[P.nc] == pytest.approx(lateral - (d_min - d_turned), abs=1e-12)
+        bounds.append(d_min)
+    assert bounds[0] == pytest.approx(d_par, abs=1e-6)                       # parallel: d_min
+    assert bounds[2] == pytest.approx(d_turned + (d_par - d_turned) / np.e, abs=2e-3)   # at the scale (hip yaw ~ sole yaw)
+    assert bounds[-1] < d_turned + 0.001                                     # turned far: d_turned
+    assert all(a > b for a, b in zip(bounds, bounds[1:]))                    # falling as the soles part

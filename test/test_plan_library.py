@@ -54,8 +54,9 @@ def test_the_first_plan_from_a_shipped_plan_converges_balances_and_steps(icub_pr
     sol = planner.plan(chi, Goal(c[0] + 1.0, c[1], 0.0))
     assert sol.success, sol.extra["attempts"]
     assert sol.extra["attempts"][0] == "library ahead: Solve_Succeeded"
-    entry = next(e for e in planner.library.entries if e.name == "ahead")
-    assert sol.iterations < entry.iterations / 10, "a warm solve, not a cold start's continuation"
+    # a warm solve: tens of iterations at most, where the cold start's continuation takes hundreds
+    # (an entry's own count is its build's, which from an earlier entry is a few)
+    assert sol.iterations < 30, "a warm solve, not a cold start's continuation"
     # the initial state's forces balance gravity (39 at rest), and the plan's checks hold at every knot
     f0 = P.X.get_np(sol.X[0], "f")
     assert f0.sum(axis=1) == pytest.approx(-P.robot.mass * GRAVITY, abs=1e-6 * P.robot.mass * 9.81)

@@ -328,6 +328,13 @@ class DCCProblem:
         feet = sym.feet(p_B, rho, s)
         R_right = feet[3]
         lateral = (R_right.T @ (p_left - p_right))[1]                                     # (53) e2^T r_x_l
+        # (53)'s d_min for parallel feet, falling towards min_feet_distance_turned as the soles'
+        # headings part (cos dyaw, the soles' x axes' dot product): a foot turning on the spot
+        # keeps its mean point on a circle about the stance's centre, and on it the lateral
+        # distance in the other foot's frame shrinks as (1 + cos dyaw) / 2
+        cos_turn = ca.dot(feet[1][:, 0], R_right[:, 0])
+        turn_share = ca.exp(-(1 - cos_turn) / (1 - np.cos(lim.feet_turn_scale)))
+        lateral = lateral - (lim.min_feet_distance - lim.min_feet_distance_turned) * turn_share
         height_diff = p_left[2] - p_right[2]                                               # (54)
         # capturability at the last knot (a terminal cost, costs.capture_point_residual)
         capture = costs.capture_point_residual(com, h, p, f, m)
@@ -336,7 +343,7 @@ class DCCProblem:
         ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], *heights)      # (49),(52)-(56)
         n_h = self.nc if self.kinematic_points else 0
         self._ineq_knot_bounds = (
-            np.concatenate([np.zeros(self.nc), [lim.min_feet_distance, -lim.max_feet_height_difference,
+            np.concatenate([np.zeros(self.nc), [lim.min_feet_distance_turned, -lim.max_feet_height_difference,
                                                 lim.min_com_height], -lim.max_angular_momentum * np.ones(3),
                             np.zeros(n_h)]),
             np.concatenate([np.full(self.nc, np.inf), [np.inf, lim.max_feet_height_difference, np.inf],

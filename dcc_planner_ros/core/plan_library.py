@@ -96,7 +96,7 @@ class Entry:
     w: np.ndarray
     lam_g: np.ndarray
     lam_x: np.ndarray
-    iterations: int          # what its cold start took
+    iterations: int          # what its solve took: the cold start's, or the re-solve's from an earlier entry
     solve_time_s: float
 
     def save(self, path: Path) -> None:

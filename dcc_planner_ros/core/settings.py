@@ -164,7 +164,15 @@ class LimitSettings:
     """Whole-motion constraints and joint limits (eqs. 53-56, 72-75)."""
 
     min_feet_distance: float = param(0.10, "d_min: lateral distance of the left foot's mean point in the "
-                                     "right foot's frame, no cross-steps (eq. 53)", unit="m", lo=0.0, hi=1.0)
+                                     "right foot's frame, no cross-steps (eq. 53), for parallel feet", unit="m",
+                                     lo=0.0, hi=1.0)
+    min_feet_distance_turned: float = param(0.10, "d_min of eq. (53) for feet whose headings differ by much more "
+                                            "than feet_turn_scale; between, d_turned + (d_min - d_turned) "
+                                            "exp(-(1 - cos dyaw) / (1 - cos feet_turn_scale))", unit="m",
+                                            lo=0.0, hi=1.0)
+    feet_turn_scale: float = param(0.3, "heading difference of the feet over which eq. (53)'s d_min falls "
+                                   "from min_feet_distance towards min_feet_distance_turned (by 1/e at it)",
+                                   unit="rad", lo=0.01, hi=3.0)
     max_feet_height_difference: float = param(0.04, "M_hf: bound on the feet's mean-point height "
                                               "difference (eq. 54)", unit="m", lo=0.0, hi=1.0)
     min_com_height: float = param(0.3, "x_zmin: lowest CoM height (eq. 55)", unit="m", lo=0.0, hi=3.0)
