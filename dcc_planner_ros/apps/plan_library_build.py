@@ -29,6 +29,7 @@ from ..core.settings import Settings
 
 # what a shipped plan must meet at every knot (the walk's checks; the CoM's, receding_horizon's)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
+LIFT_OFF_EVERY = 2     # the lift-off continuations' first knots: every second one [knots]
 
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,
@@ -61,9 +62,9 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             else:
                 sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
-            ok = check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
-                and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
+            ok = _passes(check)
             if ok:
+                sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}")
                 break
         record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status, "iterations": sol.iterations,
                   "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok, "fingerprint": fingerprint}
@@ -80,6 +81,34 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                                                   (f" (checks {check})" if check is not None else "")))
         records.append(record)
     return records
+
+
+def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, progress, label: str):
+    """A plan that unloads a foot and keeps it on the ground (RecedingHorizonPlanner.lift_off_foot;
+    TALOS's `ahead` plan): its lift-off continuation from every LIFT_OFF_EVERY-th knot, the cheapest
+    plan that passes the checks kept if it costs less than the plan; returns (plan, its check). Which
+    knot the continuation starts from changes the plan found (TALOS's `ahead` plan, measured: from
+    knot 10 a step at 9020.8 against 11999.4, from knot 14 a plan at 11449.1), so the build,
+    which has the time, tries them all; the mode search tries the plan's own knot."""
+    if planner.lift_off_foot(sol) is None:
+        return sol, check
+    refs = sol.extra["references"]
+    best, best_check = sol, check
+    for first in range(LIFT_OFF_EVERY, planner.problem.N - LIFT_OFF_EVERY + 1, LIFT_OFF_EVERY):
+        tried, seed, _, _ = planner.lift_off(chi, refs, sol, budget=False, first=first)
+        tried_check = planner.check(tried) if tried.success else None
+        cost = f"{tried.cost:.1f}" if tried.success else tried.status
+        progress(f"plans: {label}: {seed}: {cost} against {sol.cost:.1f}")
+        if _passes(tried_check) and tried.cost < best.cost:
+            best, best_check = tried, tried_check
+    best.extra["references"] = refs
+    return best, best_check
+
+
+def _passes(check) -> bool:
+    """Whether a plan's checks (None: it did not converge) meet a shipped plan's bounds."""
+    return check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
+        and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
 
 
 def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:

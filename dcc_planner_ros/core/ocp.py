@@ -755,10 +755,21 @@ class DCCProblem:
 
     # ------------------------------------------------------------------ solving
     def solve_arguments(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
-                        shift_knots: int = 0) -> dict:
+                        shift_knots: int = 0, unloaded: dict[str, int] | None = None) -> dict:
         """The NLP solver's arguments: bounds with the initial state chi0 fixed (76), references, and
-        the start: `guess` shifted by `shift_knots` with its multipliers, or chi0 at every knot."""
+        the start: `guess` shifted by `shift_knots` with its multipliers, or chi0 at every knot.
+        `unloaded` maps a foot to a knot from which its points' normal forces are bounded to zero
+        (a continuation's step, RecedingHorizonPlanner.lift_off; with (48)-(49) every force of the
+        foot is then zero)."""
         lbx, ubx = self.bounds(chi0)
+        for foot, first in (unloaded or {}).items():
+            ub = np.full(self.nx, np.inf)
+            f_ub = np.full((3, self.nc), np.inf)
+            f_ub[2, self.feet_index[foot]] = 0.0
+            self.X.set_np(ub, "f", f_ub)
+            step = self.nx + self.nu
+            for k in range(max(first, 1), self.N + 1):
+                ubx[k * step:k * step + self.nx] = np.minimum(ubx[k * step:k * step + self.nx], ub)
         args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
         if guess is not None:
             w0, lam_x, lam_g = (self.shift(guess, shift_knots, refs) if shift_knots
@@ -773,7 +784,8 @@ class DCCProblem:
         return args
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
-              shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False) -> Solution:
+              shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False,
+              unloaded: dict[str, int] | None = None) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
 
         With ``warm`` (and ``solver.warm_start``) Ipopt starts from the guess's multipliers too,
@@ -781,7 +793,7 @@ class DCCProblem:
         Warm solves, and cold ones with ``budget``, stop at ``solver.warm_max_cpu_time``.
         """
         self.last_shift = {}
-        args = self.solve_arguments(chi0, refs, guess, shift_knots)
+        args = self.solve_arguments(chi0, refs, guess, shift_knots, unloaded)
         shift = self.last_shift      # the feasible tail's solve, part of the cycle's time
         rti = rti and guess is not None
         solver = self.rti_solver() if rti else self.nlp_solver(warm and guess is not None, budget)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .complementarity import ComplementarityParameters, interval_normal_residual
-from .contact_state import point_load_threshold
+from .contact_state import GROUND_HEIGHT, load_threshold, point_load_threshold
 from .goal_monitor import within_tolerance
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
@@ -72,6 +72,13 @@ def _after(spent: Solution | None, sol: Solution) -> Solution:
     return sol
 
 
+LIFT_OFF_SHARE = 0.1
+"""A foot a plan unloads to less than this share of the weight m|g| while keeping it on the ground is
+a lift-off the plan began and did not make (RecedingHorizonPlanner.lift_off): twice the loaded
+threshold (contact_state.LOAD_FRACTION), since DCC's invariant band lets a foot 0.1-0.2 mm up carry
+about that (TALOS's first plan: 33-48 N of 886 N)."""
+
+
 class RecedingHorizonPlanner:
     """Plans one horizon per cycle from the current state, towards a goal."""
 
@@ -94,6 +101,7 @@ class RecedingHorizonPlanner:
         self._best: np.ndarray | None = None               # the least errors to the goal so far (_stalled)
         self._stalled_cycles = 0                           # cycles since either last fell by the progress
         self._searches = 0                                 # mode searches since the last progress
+        self._lift_off_tried = False                       # the lift-off continuation since then
 
     # ------------------------------------------------------------------ references
     def feet_yaw(self, chi: np.ndarray) -> float:
@@ -315,7 +323,7 @@ class RecedingHorizonPlanner:
         """Forget the warm start: the next plan is a cold start."""
         self.previous = None
         self._since = 0
-        self._best, self._stalled_cycles, self._searches = None, 0, 0
+        self._best, self._stalled_cycles, self._searches, self._lift_off_tried = None, 0, 0, False
 
     # ------------------------------------------------------------------ the mode search
     def _stalled(self, chi: np.ndarray, goal: Goal) -> bool:
@@ -333,15 +341,16 @@ class RecedingHorizonPlanner:
         thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw])
         if self._best is None or np.any(errors < self._best - thresholds):
             self._best = errors if self._best is None else np.minimum(errors, self._best)
-            self._stalled_cycles, self._searches = 0, 0
+            self._stalled_cycles, self._searches, self._lift_off_tried = 0, 0, False
         else:
             self._stalled_cycles += 1
         return (ms.enabled and self.problem.foot_twist and not within_tolerance(self.settings.walk, d, yaw)
                 and self._stalled_cycles >= ms.stall_cycles)
 
     def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
-        """The stalled cycle solved again from a seed, one a search, in turn: with
-        ``mode_search.library_seed`` first the shipped plan of the goal's direction moved under the
+        """The stalled cycle solved again from a seed, one a search. A stall's first search is the
+        lift-off continuation (lift_off) if the cycle's plan unloads a foot it keeps on the ground;
+        then, in turn: with ``mode_search.library_seed`` first the shipped plan of the goal's direction moved under the
         robot (plan_library.nearest_direction), then its mirror image, the same step with the other
         foot first (plan_library.lateral_image); then from its own plan through the sliding-gate
         continuation of the less loaded foot, then of the other (_sliding_gate).
@@ -365,6 +374,12 @@ class RecedingHorizonPlanner:
         checks and costs less than the cycle's own plan; else the cycle's plan is."""
         self._stalled_cycles = 0
         ms = self.settings.mode_search
+        if not self._lift_off_tried:     # a stall's first search: the lift-off, if the plan has one
+            self._lift_off_tried = True
+            found = self.lift_off(chi, refs, sol, budget=True)
+            if found is not None:
+                tried, seed, spent_s, spent_it = found
+                return self._kept(sol, tried, seed, spent_s, spent_it, attempts)
         library = self.library if ms.library_seed and self.library is not None and self.library.entries else None
         seeds = (["library", "library image"] if library is not None else []) + ["less loaded", "more loaded"]
         seed = seeds[self._searches % len(seeds)]
@@ -380,6 +395,12 @@ class RecedingHorizonPlanner:
             spent_s, spent_it = tried.solve_time_s, tried.iterations
         else:
             tried, seed, spent_s, spent_it = self._sliding_gate(chi, refs, sol, seed == "less loaded")
+        return self._kept(sol, tried, seed, spent_s, spent_it, attempts)
+
+    def _kept(self, sol: Solution, tried: Solution, seed: str, spent_s: float, spent_it: int,
+              attempts: list) -> Solution:
+        """The cheaper of the cycle's plan and a seed's, the seed's only if it converged and passes the
+        plan checks; the cycle's time and iterations are both solves'."""
         attempts.append(f"mode search, {seed}: {tried.status}")
         keep = tried.success and tried.cost < sol.cost and self.passes(self.check(tried))
         best = tried if keep else sol
@@ -388,6 +409,50 @@ class RecedingHorizonPlanner:
         best.extra["mode_search"] = {"cost": sol.cost, "found_cost": {seed: tried.cost if tried.success else None},
                                      "kept": seed if keep else None, "iterations": spent_it, "time_s": spent_s}
         return best
+
+    def lift_off_foot(self, sol: Solution) -> tuple[str, int] | None:
+        """The foot a plan unloads but never lifts, and the knot where its load first falls under
+        LIFT_OFF_SHARE of m|g|, or None: of the feet that never leave the ground in the plan (a point
+        of them on the ground at every knot), the one whose least load is under that share, the
+        less loaded if both are."""
+        P = self.problem
+        F = P.X.get_np(sol.X, "f")[:, 2, :]
+        heights = P.points(sol.X)[:, 2, :]
+        share = LIFT_OFF_SHARE * self.robot.mass * STANDARD_GRAVITY
+        candidates = []
+        for foot, idx in P.feet_index.items():
+            load = F[1:, idx].sum(axis=1)
+            if np.any(np.all(heights[1:, idx] >= GROUND_HEIGHT, axis=1)):
+                continue                     # it leaves the ground in this plan
+            under = np.nonzero(load < share)[0]
+            if under.size:
+                candidates.append((float(load.min()), foot, int(under[0]) + 1))
+        return min(candidates)[1:] if candidates else None
+
+    def lift_off(self, chi: np.ndarray, refs: References, sol: Solution, budget: bool = True,
+                 first: int | None = None) -> tuple[Solution, str, float, int] | None:
+        """The lift-off continuation of a plan that unloads a foot but never lifts it, or None.
+
+        Measured on TALOS's first plan from standing (docs/design.md, "TALOS's first step"): the
+        left heel rises 80 mm while the toes stay 0.1-0.2 mm up carrying 15-18 N each, in DCC's
+        invariant band (h n^T f <= eps / K_bs), the foot's 33-37 N for a second, and the plan
+        never steps. The continuation bounds that foot's (lift_off_foot) normal forces to zero from
+        knot `first` (default: where the plan itself first brings them under LIFT_OFF_SHARE of
+        the weight), solved from the plan's primal; then the configured problem from that plan,
+        with no bound. Where the foot goes, when it lands and whether it stays up are the
+        solver's; the caller keeps the plan only if it is cheaper and passes the checks."""
+        found = self.lift_off_foot(sol)
+        if found is None:
+            return None
+        foot, knot = found
+        first = knot if first is None else first
+        P = self.problem
+        tried = P.solve(chi, refs, guess=sol, warm=False, budget=budget, unloaded={foot: first})
+        spent_s, spent_it = tried.solve_time_s, tried.iterations
+        if tried.status not in STOPPED and tried.success:
+            tried = P.solve(chi, refs, guess=tried, budget=budget)
+            spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
+        return tried, f"{foot} foot lift-off from knot {first}", spent_s, spent_it
 
     def _sliding_gate(self, chi: np.ndarray, refs: References, sol: Solution, less_loaded: bool
                       ) -> tuple[Solution, str, float, int]:

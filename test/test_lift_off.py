@@ -1,0 +1,110 @@
+"""The lift-off continuation's parts (RecedingHorizonPlanner.lift_off): which foot of a plan it lifts
+and from which knot, and the bound it solves with. Its solves are measured in walks (docs/design.md,
+"TALOS's first step"); here, the rules that pick them."""
+
+import numpy as np
+import pytest
+
+from dcc_planner_ros.core.contact_state import GROUND_HEIGHT
+from dcc_planner_ros.core.ocp import Solution
+from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.receding_horizon import LIFT_OFF_SHARE, RecedingHorizonPlanner
+from dcc_planner_ros.core.robot_model import GRAVITY
+
+
+def plan_with_loads(P, left_share):
+    """A standing plan whose left foot carries left_share[k] of the weight at knot k (the right the
+    rest), each foot's load spread evenly over its points."""
+    chi = standing_state(P)
+    weight = -P.robot.mass * GRAVITY[2]
+    X = np.repeat(chi[None, :], P.N + 1, axis=0)
+    for k, share in enumerate(left_share):
+        f = np.zeros((3, P.nc))
+        for foot, part in (("left", share), ("right", 1.0 - share)):
+            idx = P.feet_index[foot]
+            f[2, idx] = part * weight / len(idx)
+        P.X.set_np(X[k], "f", f)
+    U = np.zeros((P.N, P.nu))
+    return chi, Solution.unsolved(P.pack(X, U), X, U, np.zeros(P.lbg.shape), np.zeros(P.n_w), "test plan")
+
+
+def test_the_foot_a_plan_unloads_on_the_ground_is_lifted_from_where_its_load_falls_under_the_share(icub_problem):
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    shares = np.linspace(0.5, 0.02, P.N + 1)          # the left foot unloading along the horizon
+    _, sol = plan_with_loads(P, shares)
+    foot, first = planner.lift_off_foot(sol)
+    assert foot == "left"
+    assert shares[first] < LIFT_OFF_SHARE <= shares[first - 1]
+    # a foot that keeps more than the share is not a lift-off the plan began
+    _, sol = plan_with_loads(P, np.full(P.N + 1, 0.5))
+    assert planner.lift_off_foot(sol) is None
+
+
+def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_problem):
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    _, sol = plan_with_loads(P, np.linspace(0.5, 0.02, P.N + 1))
+    X = sol.X.copy()
+    p_B = P.X.get_np(X[5], "p_B").copy()
+    P.X.set_np(X[5], "p_B", p_B + [0.0, 0.0, 2 * GROUND_HEIGHT])     # both feet up at one knot
+    assert P.points(X)[5, 2].min() >= GROUND_HEIGHT
+    lifted = Solution.unsolved(P.pack(X, sol.U), X, sol.U, sol.lam_g, sol.lam_x, "test plan")
+    assert planner.lift_off_foot(lifted) is None
+
+
+def test_the_continuation_bounds_only_that_foots_normal_forces_from_its_knot(icub_problem, standing_references):
+    P = icub_problem
+    chi = standing_state(P)
+    refs = standing_references(P, chi)
+    free = P.solve_arguments(chi, refs)
+    bounded = P.solve_arguments(chi, refs, unloaded={"left": 4})
+    step = P.nx + P.nu
+    f = P.X.slices["f"]
+    fz = [f.start + 3 * i + 2 for i in range(P.nc)]
+    left = [fz[i] for i in P.feet_index["left"]]
+    right = [fz[i] for i in P.feet_index["right"]]
+    for k in range(P.N + 1):
+        at = k * step
+        assert np.array_equal(bounded["ubx"][at + np.array(right)], free["ubx"][at + np.array(right)])
+        assert np.all(bounded["ubx"][at + np.array(left)] == (0.0 if k >= 4 else free["ubx"][at + np.array(left)]))
+    changed = np.nonzero(bounded["ubx"] != free["ubx"])[0]
+    assert len(changed) == len(left) * (P.N + 1 - 4)
+    assert np.array_equal(bounded["lbx"], free["lbx"])
+    # the first knot (76) stays fixed to the state, whatever the knot asked
+    at_zero = P.solve_arguments(chi, refs, unloaded={"left": 0})
+    assert np.array_equal(at_zero["ubx"][:P.nx], free["ubx"][:P.nx])
+    assert at_zero["ubx"][step + left[0]] == pytest.approx(0.0)
+
+
+def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub_settings, icub_symbolic):
+    """The mode search's order (RecedingHorizonPlanner._mode_search) on a plan whose left foot unloads on
+    the ground: the lift-off first, then the sliding gates; on a plan with both feet loaded, the
+    sliding gates at once. Real Ipopt solves, each stopped by a budget of a tenth of a second, so
+    neither plan is kept: what is tested is which seed each search solves."""
+    from dcc_planner_ros.core.ocp import DCCProblem
+    settings = icub_settings.replace(**{"solver.warm_max_cpu_time": 0.1, "solver.plan_library": "",
+                                        "mode_search.library_seed": False})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    planner = RecedingHorizonPlanner(P)
+    chi, sol = plan_with_loads(P, np.linspace(0.5, 0.02, P.N + 1))
+    refs = planner.references(chi, planner_goal(planner, chi))
+    first, second = [], []
+    kept = planner._mode_search(chi, refs, sol, first)
+    assert first[0].startswith("mode search, left foot lift-off from knot") and kept is sol
+    assert kept.extra["mode_search"]["kept"] is None
+    planner._mode_search(chi, refs, sol, second)
+    assert second[0].startswith("mode search, ") and "lift-off" not in second[0] and "foot" in second[0]
+    # both feet loaded: no lift-off, the sliding gate of the less loaded foot at once
+    planner.reset()
+    chi, standing = plan_with_loads(P, np.full(P.N + 1, 0.5))
+    attempts = []
+    planner._mode_search(chi, refs, standing, attempts)
+    assert "lift-off" not in attempts[0] and attempts[0].startswith("mode search, ")
+
+
+def planner_goal(planner, chi):
+    """A goal 0.3 m to the left of the robot's feet."""
+    from dcc_planner_ros.core.receding_horizon import Goal
+    c = planner.centroid(chi)
+    return Goal(c[0], c[1] + 0.3, 0.0)
