@@ -169,3 +169,32 @@ def test_feet_distance_bound_falls_as_the_feet_turn_apart(icub, icub_settings, i
     assert bounds[2] == pytest.approx(d_turned + (d_par - d_turned) / np.e, abs=2e-3)   # at the scale (hip yaw ~ sole yaw)
     assert bounds[-1] < d_turned + 0.001                                     # turned far: d_turned
     assert all(a > b for a, b in zip(bounds, bounds[1:]))                    # falling as the soles part
+
+
+def test_a_knot_inequality_the_initial_state_violates_is_widened_to_it(icub, icub_settings, icub_symbolic,
+                                                                      standing_references):
+    """DCCProblem.knot_bounds_at: standing with the feet 0.136 m apart against a d_min of 0.2 m, (53)'s
+    rows are bounded below by the state's own value in every interval, and no other row moves; the
+    standing problem then converges, its forces balancing gravity; with the feet far enough apart
+    the bounds are the problem's."""
+    settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi",
+                                        "limits.min_feet_distance": 0.2, "limits.min_feet_distance_turned": 0.2})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    chi = standing_state(P)
+    refs = standing_references(P, chi)
+    lbg, ubg = P.knot_bounds_at(chi, refs)
+    row = P.g_slices["ineq"].start + P.nc
+    points = P.points(chi[None, :])[0]
+    lateral = points[1, P.feet_index["left"]].mean() - points[1, P.feet_index["right"]].mean()
+    for k in range(P.N):
+        assert lbg[k * P.n_g_block + row] == pytest.approx(lateral - 1e-6, abs=1e-9)
+    moved = np.nonzero(lbg != P.lbg)[0]
+    assert set(moved) == {k * P.n_g_block + row for k in range(P.N)} and np.array_equal(ubg, P.ubg)
+    sol = P.solve(chi, refs, warm=False)
+    assert sol.success, sol.status
+    f = P.X.get_np(sol.X[-1], "f")
+    assert f.sum(axis=1) == pytest.approx(-P.robot.mass * np.array([0, 0, -9.81]), abs=1e-3 * P.robot.mass * 9.81)
+    default = DCCProblem(icub, icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi"}),
+                         icub_symbolic)
+    lbg, ubg = default.knot_bounds_at(standing_state(default), refs)
+    assert lbg is default.lbg and ubg is default.ubg

@@ -192,6 +192,10 @@ class _AbortCallback(ca.Callback):
         return [1 if stop else 0]
 
 
+KNOT_BOUND_MARGIN = 1e-6
+"""How far beyond an initial state's own value a knot inequality it violates is widened, and the
+least violation that counts (knot_bounds_at)."""
+
 STOPPED = ("User_Requested_Stop", "Cycle_Budget_Exceeded")
 """Statuses after which a cycle tries no more: the node is stopping, or the cycle's budget is spent."""
 
@@ -762,6 +766,7 @@ class DCCProblem:
         (a continuation's step, RecedingHorizonPlanner.lift_off; with (48)-(49) every force of the
         foot is then zero)."""
         lbx, ubx = self.bounds(chi0)
+        lbg, ubg = self.knot_bounds_at(chi0, refs)
         for foot, first in (unloaded or {}).items():
             ub = np.full(self.nx, np.inf)
             f_ub = np.full((3, self.nc), np.inf)
@@ -770,7 +775,7 @@ class DCCProblem:
             step = self.nx + self.nu
             for k in range(max(first, 1), self.N + 1):
                 ubx[k * step:k * step + self.nx] = np.minimum(ubx[k * step:k * step + self.nx], ub)
-        args = {"lbx": lbx, "ubx": ubx, "lbg": self.lbg, "ubg": self.ubg, "p": refs.vector()}
+        args = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": refs.vector()}
         if guess is not None:
             w0, lam_x, lam_g = (self.shift(guess, shift_knots, refs) if shift_knots
                                 else (guess.w, guess.lam_x, guess.lam_g))
@@ -782,6 +787,27 @@ class DCCProblem:
             U0 = np.zeros((self.N, self.nu))
             args["x0"] = self.pack(X0, U0)
         return args
+
+    def knot_bounds_at(self, chi0: np.ndarray, refs: References) -> tuple[np.ndarray, np.ndarray]:
+        """lbg, ubg with each knot inequality that the initial state itself violates widened, in
+        every interval, to the state's value (KNOT_BOUND_MARGIN beyond it).
+
+        A knot's inequalities (49), (52)-(56) hold at the plans' knots but not always at an estimate:
+        measured in MuJoCo, TALOS's right foot landed with the feet 0.124 m apart in its frame
+        against (53)'s 0.13, and with both feet loaded no plan can widen that before a step, so
+        every solve from there was infeasible (8 cycles in a row). Widened only as far as the
+        state, recomputed each cycle, the rows bound the plan as before once the state meets them."""
+        s = self.g_slices["ineq"]
+        g0 = np.asarray(self.constraints["ineq"](chi0, np.zeros(self.nu), chi0, refs.vector(),
+                                                 self.frame_weights[0])).ravel()
+        lb, ub = self.g_block_lb[s], self.g_block_ub[s]
+        low, high = g0 < lb - KNOT_BOUND_MARGIN, g0 > ub + KNOT_BOUND_MARGIN    # not rounding's
+        if not (low.any() or high.any()):
+            return self.lbg, self.ubg
+        lb_block, ub_block = self.g_block_lb.copy(), self.g_block_ub.copy()
+        lb_block[s] = np.where(low, g0 - KNOT_BOUND_MARGIN, lb)
+        ub_block[s] = np.where(high, g0 + KNOT_BOUND_MARGIN, ub)
+        return np.tile(lb_block, self.N), np.tile(ub_block, self.N)
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
               shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False,
@@ -803,7 +829,7 @@ class DCCProblem:
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel()
-        viol = bound_violation(g, self.lbg, self.ubg)
+        viol = bound_violation(g, args["lbg"], args["ubg"])
         X, U = self.unpack(w)
         success = bool(stats.get("success", False))
         status = str(stats.get("return_status", ""))
