@@ -789,8 +789,8 @@ class DCCProblem:
         return args
 
     def knot_bounds_at(self, chi0: np.ndarray, refs: References) -> tuple[np.ndarray, np.ndarray]:
-        """lbg, ubg with each knot inequality that the initial state itself violates widened, in
-        every interval, to the state's value (KNOT_BOUND_MARGIN beyond it).
+        """lbg, ubg with each whole-motion inequality (53)-(56) that the initial state itself violates
+        widened, in every interval, to the state's value (KNOT_BOUND_MARGIN beyond it).
 
         A knot's inequalities (49), (52)-(56) hold at the plans' knots but not always at an estimate:
         measured in MuJoCo, TALOS's right foot landed with the feet 0.124 m apart in its frame
@@ -801,7 +801,12 @@ class DCCProblem:
         g0 = np.asarray(self.constraints["ineq"](chi0, np.zeros(self.nu), chi0, refs.vector(),
                                                  self.frame_weights[0])).ravel()
         lb, ub = self.g_block_lb[s], self.g_block_ub[s]
-        low, high = g0 < lb - KNOT_BOUND_MARGIN, g0 > ub + KNOT_BOUND_MARGIN    # not rounding's
+        # (53)-(56) only: the feet's distance and heights, the CoM's height, the angular momentum, which
+        # a plan cannot always bring back within an interval; a cone (49) or a point's height (52) it can
+        whole = np.zeros(len(g0), dtype=bool)
+        whole[self.nc:self.nc + 6] = True
+        low = whole & (g0 < lb - KNOT_BOUND_MARGIN)          # by more than rounding
+        high = whole & (g0 > ub + KNOT_BOUND_MARGIN)
         if not (low.any() or high.any()):
             return self.lbg, self.ubg
         lb_block, ub_block = self.g_block_lb.copy(), self.g_block_ub.copy()
