@@ -176,10 +176,19 @@ def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
         solving.append(planner.solving)
         time.sleep(0.01)
     rss1 = _rss_mb()
-    rate["paused"] = True          # the load stops: once DDS has delivered, the kept state is the last one sent
-    t_pause = time.monotonic()     # (the executor may wait on a warm cycle's Python work for a moment)
+    rate["paused"] = True          # the load stops: from then on the kept state is the newest one sent, not
+    time.sleep(0.05)               # one queued behind it. The burst's last message itself may be lost (best
+    t_pause = time.monotonic()     # effort) or be rightly rejected as stale (the executor waited on a warm
     while planner.joints.stamp_ns != last_stamp["ns"] and time.monotonic() - t_pause < 5.0:
-        time.sleep(0.05)
+        stamp = probe.get_clock().now().nanoseconds   # cycle's Python work past node.max_state_age), so
+        js, od = state_now(stamp)                     # one fresh state goes every 0.25 s
+        js_pub.publish(js)
+        odom_pub.publish(od)
+        last_stamp["ns"] = stamp
+        for _ in range(5):
+            if planner.joints.stamp_ns == stamp:
+                break
+            time.sleep(0.05)
     newest_kept = planner.joints.stamp_ns == last_stamp["ns"]
     rate["paused"] = False
     # the first plan comes from a shipped plan within a second; the warm cycles after it take seconds each
