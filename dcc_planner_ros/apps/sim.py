@@ -77,6 +77,8 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, lo
         "real_time_factor": float(np.median(solves)) / advance_s,
         "iterations_median": float(np.median([c["iterations"] for c in result.cycles])) if result.cycles else 0.0,
         "failed_solves": sum(not c["success"] for c in result.cycles),
+        "mode_searches": sum("mode_search" in c for c in result.cycles),
+        "mode_searches_kept": sum(bool(c.get("mode_search", {}).get("kept")) for c in result.cycles),
         "max_complementarity_residual": max((c["max_complementarity_residual"] for c in result.cycles), default=0.0),
         "max_com_consistency_error": max((c["max_com_consistency_error"] for c in result.cycles), default=0.0),
         "log": log,

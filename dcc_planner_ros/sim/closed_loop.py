@@ -194,11 +194,17 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
                 "base_height_ratio": round(body.base_height_ratio, 4),
                 "max_complementarity_residual": r.check.max_complementarity_residual,
                 "max_com_consistency_error": r.check.max_com_consistency_error}
+        tail = ""
+        if "mode_search" in r.solution.extra:    # a stalled cycle's search (receding_horizon._mode_search)
+            ms = r.solution.extra["mode_search"]
+            info["mode_search"] = {"cost": float(ms["cost"]), "kept": ms["kept"] or None,
+                                   "found_cost": {k: None if c is None else float(c) for k, c in ms["found_cost"].items()}}
+            tail = f"  mode search: kept the plan from the {ms['kept']}" if ms["kept"] else "  mode search: not kept"
         result.cycles.append(info)
         progress(f"sim cycle {cycle:3d}  t {body.t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "
                  f"distance {dist:.3f} m  base {info['base_height_ratio'] * 100:.0f} % of standing  "
                  f"normal force L {rec.normal_simulated['left']:5.0f} R {rec.normal_simulated['right']:5.0f} N "
-                 f"(planned {rec.normal_planned['left']:5.0f} {rec.normal_planned['right']:5.0f})")
+                 f"(planned {rec.normal_planned['left']:5.0f} {rec.normal_planned['right']:5.0f}){tail}")
         if result.fell_at is not None:
             progress(f"sim: the robot fell at {result.fell_at:.2f} s (base below {FALLEN:.0%} of standing)")
             break
