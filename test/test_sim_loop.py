@@ -49,6 +49,8 @@ def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings, tmp_path):
     assert summary["stance_slip_max_m"] == stance_slip(result.records) < 0.01
     assert summary["fell"] is False and summary["min_base_height_ratio"] > 0.8
     assert np.isfinite(summary["tracking"]["com_rms_m"]) and summary["failed_solves"] == 0
+    # the plans followed are physics: complementarity met, CoM state consistent with the joints
+    assert summary["max_complementarity_residual"] <= 1e-6 and summary["max_com_consistency_error"] <= 1e-4
 
     # the log: each cycle's planner input and plan, the simulated robot every 10 control steps
     topics = read_log(tmp_path / "sim.mcap")

@@ -79,8 +79,9 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, lo
         "failed_solves": sum(not c["success"] for c in result.cycles),
         "mode_searches": sum("mode_search" in c for c in result.cycles),
         "mode_searches_kept": sum(bool(c.get("mode_search", {}).get("kept")) for c in result.cycles),
-        "max_complementarity_residual": max((c["max_complementarity_residual"] for c in result.cycles), default=0.0),
-        "max_com_consistency_error": max((c["max_com_consistency_error"] for c in result.cycles), default=0.0),
+        # the checks of the converged plans, as walk's and demo's (a failed solve's iterate is not followed)
+        **{k: max((c[k] for c in result.cycles if c["success"]), default=0.0)
+           for k in ("max_complementarity_residual", "max_com_consistency_error")},
         "log": log,
         **physics_figures(result, robot),
         "cycle_log": result.cycles,
