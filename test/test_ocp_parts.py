@@ -198,3 +198,43 @@ def test_a_knot_inequality_the_initial_state_violates_is_widened_to_it(icub, icu
                          icub_symbolic)
     lbg, ubg = default.knot_bounds_at(standing_state(default), refs)
     assert lbg is default.lbg and ubg is default.ubg
+
+
+def test_a_first_knot_the_state_fixes_past_a_bound_widens_it(icub, icub_settings, icub_symbolic,
+                                                             standing_references):
+    """The Euler step (37) makes the first knot's momentum the state's own, h_1 = h_0 + dt h_dot(chi_0)
+    by (39): a state within (56)'s bound whose forces turn it past the bound within the interval has
+    no plan unless (56) is widened to h_1. Standing with a bound of 0.5 kg m^2/s (a momentum the
+    joints can make within their velocity bounds), at 99 % of it about x, with 5 % of the weight
+    moved onto the left foot: the upper bound of L_x is h_1's value in every interval, nothing else
+    moves, and the problem converges."""
+    settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi",
+                                        "limits.max_angular_momentum": 0.5})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    chi = standing_state(P)
+    bound = settings.limits.max_angular_momentum
+    h = P.X.get_np(chi, "h").copy()
+    h[3] = 0.99 * bound
+    P.X.set_np(chi, "h", h)
+    f = P.X.get_np(chi, "f").copy()
+    shift = 0.05 * P.robot.mass * 9.81 / len(P.feet_index["left"])
+    f[2, P.feet_index["left"]] += shift
+    f[2, P.feet_index["right"]] -= shift
+    P.X.set_np(chi, "f", f)
+    refs = standing_references(P, chi)
+    h_first = P.X.get_np(chi + P.dt * np.asarray(P.dynamics(chi, np.zeros(P.nu))).ravel(), "h")
+    assert h[3] <= bound < h_first[3]                       # the state meets (56), its first knot cannot
+    lbg, ubg = P.knot_bounds_at(chi, refs)
+    row = P.g_slices["ineq"].start + P.nc + 3               # (56), about x
+    for k in range(P.N):
+        assert ubg[k * P.n_g_block + row] == pytest.approx(h_first[3] + 1e-6, abs=1e-9)
+    moved = np.nonzero(ubg != P.ubg)[0]
+    assert set(moved) == {k * P.n_g_block + row for k in range(P.N)} and np.array_equal(lbg, P.lbg)
+    sol = P.solve(chi, refs, warm=False)
+    assert sol.success, sol.status
+    assert P.X.get_np(sol.X[1], "h")[3] == pytest.approx(h_first[3], abs=1e-6)   # (37) at the first knot
+    args = {**P.solve_arguments(chi, refs), "lbg": P.lbg, "ubg": P.ubg}       # the problem's own bounds
+    solver = P.nlp_solver(False, False)
+    solver(**args)
+    assert solver.stats()["return_status"] == "Infeasible_Problem_Detected"
+    assert np.all(np.abs(P.X.get_np(sol.X[-1], "h")[3:]) <= ubg[row] + 1e-6)

@@ -789,29 +789,38 @@ class DCCProblem:
         return args
 
     def knot_bounds_at(self, chi0: np.ndarray, refs: References) -> tuple[np.ndarray, np.ndarray]:
-        """lbg, ubg with each whole-motion inequality (53)-(56) that the initial state itself violates
-        widened, in every interval, to the state's value (KNOT_BOUND_MARGIN beyond it).
+        """lbg, ubg with each whole-motion inequality (53)-(56) that the initial state violates, or
+        that the first knot the state alone fixes violates, widened, in every interval, to that
+        value (KNOT_BOUND_MARGIN beyond it).
 
         A knot's inequalities (49), (52)-(56) hold at the plans' knots but not always at an estimate:
         measured in MuJoCo, TALOS's right foot landed with the feet 0.124 m apart in its frame
         against (53)'s 0.13, and with both feet loaded no plan can widen that before a step, so
-        every solve from there was infeasible (8 cycles in a row). Widened only as far as the
-        state, recomputed each cycle, the rows bound the plan as before once the state meets them."""
+        every solve from there was infeasible (8 cycles in a row). And the Euler step (37) makes the
+        first knot's momentum and CoM the state's own: h_1 = h_0 + dt h_dot(chi_0) by (39), with the
+        forces and points of chi_0, so a simulated state whose angular momentum grows past (56)'s
+        bound within 0.1 s has no plan either (measured: L_x -5.05 at the state, -5.31 at the first
+        knot, against 4.8). Widened only as far as those values, recomputed each cycle, the rows
+        bound the plan as before once the state meets them."""
         s = self.g_slices["ineq"]
-        g0 = np.asarray(self.constraints["ineq"](chi0, np.zeros(self.nu), chi0, refs.vector(),
-                                                 self.frame_weights[0])).ravel()
+        # the first knot with no control: its momentum and CoM are the state's by (37), (39), (40);
+        # (with horizon.interval_end: prediction the rows read each one Euler step on)
+        first = chi0 + self.dt * np.asarray(self.dynamics(chi0, np.zeros(self.nu))).ravel()
+        g = np.stack([np.asarray(self.constraints["ineq"](x, np.zeros(self.nu), x, refs.vector(),
+                                                         self.frame_weights[0])).ravel() for x in (chi0, first)])
         lb, ub = self.g_block_lb[s], self.g_block_ub[s]
         # (53)-(56) only: the feet's distance and heights, the CoM's height, the angular momentum, which
         # a plan cannot always bring back within an interval; a cone (49) or a point's height (52) it can
-        whole = np.zeros(len(g0), dtype=bool)
+        whole = np.zeros(g.shape[1], dtype=bool)
         whole[self.nc:self.nc + 6] = True
-        low = whole & (g0 < lb - KNOT_BOUND_MARGIN)          # by more than rounding
-        high = whole & (g0 > ub + KNOT_BOUND_MARGIN)
+        g_low, g_high = g.min(axis=0), g.max(axis=0)
+        low = whole & (g_low < lb - KNOT_BOUND_MARGIN)          # by more than rounding
+        high = whole & (g_high > ub + KNOT_BOUND_MARGIN)
         if not (low.any() or high.any()):
             return self.lbg, self.ubg
         lb_block, ub_block = self.g_block_lb.copy(), self.g_block_ub.copy()
-        lb_block[s] = np.where(low, g0 - KNOT_BOUND_MARGIN, lb)
-        ub_block[s] = np.where(high, g0 + KNOT_BOUND_MARGIN, ub)
+        lb_block[s] = np.where(low, g_low - KNOT_BOUND_MARGIN, lb)
+        ub_block[s] = np.where(high, g_high + KNOT_BOUND_MARGIN, ub)
         return np.tile(lb_block, self.N), np.tile(ub_block, self.N)
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
