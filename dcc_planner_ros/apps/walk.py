@@ -22,7 +22,7 @@ from ..core.kinematic_robot import KinematicRobot
 from ..core.ocp import DCCProblem
 from ..core.planner_state import standing_state, state_from_estimate
 from ..core.planning_core import PlanningCore, check_values
-from ..core.receding_horizon import Goal
+from ..core.receding_horizon import Goal, mode_search_text
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 
@@ -268,10 +268,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
             if "shift_iterations" in sol.extra else ""
         if "mode_search" in sol.extra:
-            ms = sol.extra["mode_search"]
-            found = ", ".join(f"{seed} {'failed' if c is None else f'{c:.1f}'}" for seed, c in ms["found_cost"].items())
-            tail += f"  mode search: {found} against {ms['cost']:.1f}, " + \
-                (f"kept the plan from the {ms['kept']}" if ms["kept"] else "not kept")
+            tail += "  " + mode_search_text(sol.extra["mode_search"])
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
         if core.failures >= settings.node.max_consecutive_failures:

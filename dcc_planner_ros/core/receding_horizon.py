@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .complementarity import ComplementarityParameters, interval_normal_residual
-from .contact_state import GROUND_HEIGHT, load_threshold, point_load_threshold
+from .contact_state import GROUND_HEIGHT, point_load_threshold
 from .goal_monitor import within_tolerance
 from .ocp import STOPPED, DCCProblem, References, Solution
 from .plan_library import PLANS_DIR, PlanLibrary
@@ -70,6 +70,14 @@ def _after(spent: Solution | None, sol: Solution) -> Solution:
         sol.solve_time_s += spent.solve_time_s
         sol.iterations += spent.iterations
     return sol
+
+
+def mode_search_text(search: dict) -> str:
+    """One line of a cycle's mode search (a Solution's extra["mode_search"], _kept): each seed's cost
+    against the cycle's plan's, and which plan was kept."""
+    found = ", ".join(f"{seed} {'failed' if c is None else f'{c:.1f}'}" for seed, c in search["found_cost"].items())
+    return f"mode search: {found} against {search['cost']:.1f}, " + \
+        (f"kept the plan from the {search['kept']}" if search["kept"] else "not kept")
 
 
 LIFT_OFF_SHARE = 0.1

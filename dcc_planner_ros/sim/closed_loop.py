@@ -31,7 +31,7 @@ from ..core.contact_state import feet_down, load_threshold
 from ..core.goal_monitor import GoalMonitor
 from ..core.plan_data import BaseSample, JointSample
 from ..core.planning_core import PlanningCore
-from ..core.receding_horizon import Goal
+from ..core.receding_horizon import Goal, mode_search_text
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 from .physics_model import PhysicsModel
@@ -196,10 +196,8 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
                 "max_com_consistency_error": r.check.max_com_consistency_error}
         tail = ""
         if "mode_search" in r.solution.extra:    # a stalled cycle's search (receding_horizon._mode_search)
-            ms = r.solution.extra["mode_search"]
-            info["mode_search"] = {"cost": float(ms["cost"]), "kept": ms["kept"] or None,
-                                   "found_cost": {k: None if c is None else float(c) for k, c in ms["found_cost"].items()}}
-            tail = f"  mode search: kept the plan from the {ms['kept']}" if ms["kept"] else "  mode search: not kept"
+            info["mode_search"] = dict(r.solution.extra["mode_search"])
+            tail = "  " + mode_search_text(info["mode_search"])
         result.cycles.append(info)
         progress(f"sim cycle {cycle:3d}  t {body.t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "
                  f"distance {dist:.3f} m  base {info['base_height_ratio'] * 100:.0f} % of standing  "
