@@ -1,6 +1,8 @@
 # TALOS (example-robot-data's talos_reduced.urdf): 22 planned joints (legs 12, torso 2, arms 4 + 4)
 # at the half-sitting posture. Contact model and weights as for iCub; the force-rate bound and the
-# angular-momentum bound scale with the mass (90.3 kg against iCub's 28.3 kg). Units are SI.
+# angular-momentum bound scale with the mass (90.3 kg against iCub's 28.3 kg); the lowest CoM
+# height (55) is 0.8 m, 91 % of the standing CoM, where TALOS's plans otherwise crouch in a split
+# stance (docs/design.md, "TALOS's lowest CoM"). Units are SI.
 dcc_planner:
   ros__parameters:
     robot:
@@ -72,7 +74,7 @@ dcc_planner:
       # M_hf: bound on the feet's mean-point height difference (eq. 54) [m]
       max_feet_height_difference: 0.04
       # x_zmin: lowest CoM height (eq. 55) [m]
-      min_com_height: 0.6
+      min_com_height: 0.8
       # M_hw: bound on each angular-momentum component (eq. 56) [kg m^2/s]
       max_angular_momentum: 4.8
       # bound on each joint velocity u_s (the URDF's when lower) [rad/s]
