@@ -31,3 +31,12 @@ def test_walk_from_a_missing_log_is_one_line_nonzero(tmp_path):
     out = run("walk", "--goal", "0", "0.3", "0", "--from-log", str(tmp_path / "none.mcap"), "--out", str(tmp_path))
     assert out.returncode == 2
     assert "none.mcap" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_plans_guess_direction_needs_a_folder_and_a_direction(tmp_path):
+    for extra in ([], ["--from", str(tmp_path)]):
+        bad = "sideways" if extra else "left"
+        out = run("plans", "--guess-direction", bad, *extra, "--out", str(tmp_path))
+        assert out.returncode == 2
+        assert "--guess-direction" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())       # nothing solved, nothing written

@@ -41,6 +41,21 @@ def test_the_foot_a_plan_unloads_on_the_ground_is_lifted_from_where_its_load_fal
     assert planner.lift_off_foot(sol) is None
 
 
+def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(icub_problem):
+    # `dcc-planner plans --lift-off-grounded` tries the lift-off of each grounded foot of a plan that
+    # takes no step (TALOS's `left` plan keeps a fifth of its weight or more on each foot)
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    weight = -P.robot.mass * GRAVITY[2]
+    _, sol = plan_with_loads(P, np.full(P.N + 1, 0.3))
+    grounded = sorted(planner.grounded_feet(sol))
+    assert [foot for _, foot, _ in grounded] == ["left", "right"]
+    assert grounded[0][0] == pytest.approx(0.3 * weight, rel=1e-2) and grounded[0][2] == 1
+    assert grounded[1][0] == pytest.approx(0.7 * weight, rel=1e-2)
+    assert planner.grounded_feet(sol, LIFT_OFF_SHARE) == []     # neither is a lift-off the plan began
+    assert planner.lift_off_foot(sol) is None
+
+
 def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_problem):
     P = icub_problem
     planner = RecedingHorizonPlanner(P)

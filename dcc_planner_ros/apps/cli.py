@@ -244,8 +244,12 @@ def cmd_plans(args) -> int:
     if unknown:
         print(f"dcc-planner plans: unknown direction {unknown[0]!r} (one of {', '.join(DIRECTIONS)})", file=sys.stderr)
         return 2
+    if args.guess_direction is not None and (args.guess_direction not in DIRECTIONS or not args.guesses):
+        print(f"dcc-planner plans: --guess-direction needs --from and one of {', '.join(DIRECTIONS)}", file=sys.stderr)
+        return 2
     records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR,
-                                 guesses=Path(args.guesses) if args.guesses else None, mirror=args.mirror)
+                                 guesses=Path(args.guesses) if args.guesses else None, mirror=args.mirror,
+                                 lift_off_grounded=args.lift_off_grounded, guess_direction=args.guess_direction)
     if args.json:
         Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
     return 0 if any(r["kept"] for r in records) else 1
@@ -343,6 +347,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--mirror", action="store_true",
                     help="solve each right-hand direction from the mirror image of its left-hand entry "
                          "(in --from's FOLDER, else in --out's), and each left-hand one from its right-hand's")
+    pl.add_argument("--guess-direction", metavar="D",
+                    help="with --from, solve every direction from FOLDER's entry of direction D")
+    pl.add_argument("--lift-off-grounded", action="store_true",
+                    help="for a plan that takes no step, try the lift-off continuation of each foot from "
+                         "every second knot, whatever its load, and keep the cheapest plan that passes "
+                         "and lifts that foot "
+                         "(by default only a foot the plan unloads under 10 %% of m|g|)")
     pl.add_argument("--json", metavar="FILE", help="write one record per direction as JSON to FILE")
     pl.set_defaults(func=cmd_plans)
 

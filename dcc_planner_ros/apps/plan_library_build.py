@@ -33,11 +33,16 @@ LIFT_OFF_EVERY = 2     # the lift-off continuations' first knots: every second o
 
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,
-                       progress=print, guesses: Path | None = None, mirror: bool = False) -> list[dict]:
+                       progress=print, guesses: Path | None = None, mirror: bool = False,
+                       lift_off_grounded: bool = False, guess_direction: str | None = None) -> list[dict]:
     """Solve and write one entry per direction name (default: all of plan_library.DIRECTIONS) to
     ``folder/<robot>-<direction>.npz``, each by the cold start or from the same direction's entry in
     `guesses`; with `mirror`, a direction that has a mirror image (right for left) from that image's
-    entry reflected (core.mirror), in `guesses` or else in `folder`; returns one record per direction."""
+    entry reflected (core.mirror), in `guesses` or else in `folder`; with `lift_off_grounded`, a plan
+    that takes no step has each foot's lift-off continuation tried (_lifted_off); with
+    `guess_direction`, every direction from that direction's entry in `guesses` (a plan of the same
+    problem is a feasible start whatever its goal: TALOS's `ahead` plan at 0.14 s knots, measured,
+    came from its `left` one and not from its own at 0.1 s); returns one record per direction."""
     settings = settings.replace(**{"solver.plan_library": ""})     # each one a cold start
     problem = DCCProblem(RobotModel(settings.robot), settings)
     fingerprint = problem_fingerprint(problem)
@@ -58,13 +63,15 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                 sol = _from_entry(planner, chi, Goal(x, y, 0.0),
                                   (guesses or folder) / f"{settings.robot.name}-{mirrored_direction(name)}.npz", mirror=True)
             elif guesses is not None:
-                sol = _from_entry(planner, chi, Goal(x, y, 0.0), guesses / f"{settings.robot.name}-{name}.npz")
+                sol = _from_entry(planner, chi, Goal(x, y, 0.0),
+                                  guesses / f"{settings.robot.name}-{guess_direction or name}.npz")
             else:
                 sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
             ok = _passes(check)
             if ok:
-                sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}")
+                sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}",
+                                         grounded=lift_off_grounded)
                 break
         record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status, "iterations": sol.iterations,
                   "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok, "fingerprint": fingerprint}
@@ -83,24 +90,41 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
     return records
 
 
-def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, progress, label: str):
+def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, progress, label: str,
+                grounded: bool = False):
     """A plan that unloads a foot and keeps it on the ground (RecedingHorizonPlanner.lift_off_foot;
     TALOS's `ahead` plan): its lift-off continuation from every LIFT_OFF_EVERY-th knot, the cheapest
-    plan that passes the checks kept if it costs less than the plan; returns (plan, its check). Which
+    plan that passes the checks and lifts that foot kept if it costs less than the plan; returns
+    (plan, its check). Which
     knot the continuation starts from changes the plan found (TALOS's `ahead` plan, measured: from
     knot 10 a step at 9020.8 against 11999.4, from knot 14 a plan at 11449.1), so the build,
-    which has the time, tries them all; the mode search tries the plan's own knot."""
-    if planner.lift_off_foot(sol) is None:
+    which has the time, tries them all; the mode search tries the plan's own knot. With `grounded`,
+    a plan that takes no step has the continuation of each of its feet, whatever their loads
+    (TALOS's `left` plan keeps a fifth of its weight or more on each foot; docs/design.md, "TALOS to
+    the side")."""
+    unloaded = planner.lift_off_foot(sol)
+    feet = [unloaded[0]] if unloaded is not None else []
+    if grounded:
+        on_ground = [foot for _, foot, _ in sorted(planner.grounded_feet(sol))]
+        if len(on_ground) == len(planner.problem.feet_index):
+            feet = on_ground
+    if not feet:
         return sol, check
     refs = sol.extra["references"]
     best, best_check = sol, check
-    for first in range(LIFT_OFF_EVERY, planner.problem.N - LIFT_OFF_EVERY + 1, LIFT_OFF_EVERY):
-        tried, seed, _, _ = planner.lift_off(chi, refs, sol, budget=False, first=first)
-        tried_check = planner.check(tried) if tried.success else None
-        cost = f"{tried.cost:.1f}" if tried.success else tried.status
-        progress(f"plans: {label}: {seed}: {cost} against {sol.cost:.1f}")
-        if _passes(tried_check) and tried.cost < best.cost:
-            best, best_check = tried, tried_check
+    for foot in feet:
+        for first in range(LIFT_OFF_EVERY, planner.problem.N - LIFT_OFF_EVERY + 1, LIFT_OFF_EVERY):
+            tried, seed, _, _ = planner.lift_off(chi, refs, sol, budget=False, first=first, foot=foot)
+            tried_check = planner.check(tried) if tried.success else None
+            # a continuation that leaves the foot down is no lift-off: measured with --lift-off-grounded,
+            # TALOS's `left` plan at 0.14 s knots, the right foot from knot 18, unloaded at the last knot
+            # and never up, 11907.6 against the left foot's step from knot 6, 11992.6
+            lifted = tried.success and foot not in [f for _, f, _ in planner.grounded_feet(tried)]
+            cost = f"{tried.cost:.1f}" if tried.success else tried.status
+            progress(f"plans: {label}: {seed}: {cost} against {sol.cost:.1f}" + ("" if lifted or not tried.success
+                                                                                 else ", the foot never lifted"))
+            if lifted and _passes(tried_check) and tried.cost < best.cost:
+                best, best_check = tried, tried_check
     best.extra["references"] = refs
     return best, best_check
 

@@ -423,10 +423,17 @@ class RecedingHorizonPlanner:
         LIFT_OFF_SHARE of m|g|, or None: of the feet that never leave the ground in the plan (a point
         of them on the ground at every knot), the one whose least load is under that share, the
         less loaded if both are."""
+        candidates = self.grounded_feet(sol, LIFT_OFF_SHARE)
+        return min(candidates)[1:] if candidates else None
+
+    def grounded_feet(self, sol: Solution, share: float = np.inf) -> list[tuple[float, str, int]]:
+        """(least load [N], foot, first knot under `share` of m|g|) of each foot that never leaves
+        the ground in the plan and whose load falls under that share (default: every such foot,
+        from the first knot)."""
         P = self.problem
         F = P.X.get_np(sol.X, "f")[:, 2, :]
         heights = P.points(sol.X)[:, 2, :]
-        share = LIFT_OFF_SHARE * self.robot.mass * STANDARD_GRAVITY
+        share = share * self.robot.mass * STANDARD_GRAVITY
         candidates = []
         for foot, idx in P.feet_index.items():
             load = F[1:, idx].sum(axis=1)
@@ -435,10 +442,10 @@ class RecedingHorizonPlanner:
             under = np.nonzero(load < share)[0]
             if under.size:
                 candidates.append((float(load.min()), foot, int(under[0]) + 1))
-        return min(candidates)[1:] if candidates else None
+        return candidates
 
     def lift_off(self, chi: np.ndarray, refs: References, sol: Solution, budget: bool = True,
-                 first: int | None = None) -> tuple[Solution, str, float, int] | None:
+                 first: int | None = None, foot: str | None = None) -> tuple[Solution, str, float, int] | None:
         """The lift-off continuation of a plan that unloads a foot but never lifts it, or None.
 
         Measured on TALOS's first plan from standing (docs/design.md, "TALOS's first step"): the
@@ -448,12 +455,15 @@ class RecedingHorizonPlanner:
         knot `first` (default: where the plan itself first brings them under LIFT_OFF_SHARE of
         the weight), solved from the plan's primal; then the configured problem from that plan,
         with no bound. Where the foot goes, when it lands and whether it stays up are the
-        solver's; the caller keeps the plan only if it is cheaper and passes the checks."""
-        found = self.lift_off_foot(sol)
-        if found is None:
-            return None
-        foot, knot = found
-        first = knot if first is None else first
+        solver's; the caller keeps the plan only if it is cheaper and passes the checks. With `foot`,
+        that foot's continuation from `first` whatever its load (`dcc-planner plans
+        --lift-off-grounded`, which has the time to try each grounded foot from every other knot)."""
+        if foot is None:
+            found = self.lift_off_foot(sol)
+            if found is None:
+                return None
+            foot, knot = found
+            first = knot if first is None else first
         P = self.problem
         tried = P.solve(chi, refs, guess=sol, warm=False, budget=budget, unloaded={foot: first})
         spent_s, spent_it = tried.solve_time_s, tried.iterations
