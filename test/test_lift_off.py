@@ -54,6 +54,9 @@ def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(i
     assert grounded[1][0] == pytest.approx(0.7 * weight, rel=1e-2)
     assert planner.grounded_feet(sol, LIFT_OFF_SHARE) == []     # neither is a lift-off the plan began
     assert planner.lift_off_foot(sol) is None
+    chi, _ = plan_with_loads(P, np.full(P.N + 1, 0.3))
+    with pytest.raises(ValueError, match="left foot"):      # a chosen foot needs its first knot
+        planner.lift_off(chi, None, sol, budget=False, foot="left")
 
 
 def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_problem):

@@ -95,10 +95,10 @@ def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, prog
     """A plan that unloads a foot and keeps it on the ground (RecedingHorizonPlanner.lift_off_foot;
     TALOS's `ahead` plan): its lift-off continuation from every LIFT_OFF_EVERY-th knot, the cheapest
     plan that passes the checks and lifts that foot kept if it costs less than the plan; returns
-    (plan, its check). Which
-    knot the continuation starts from changes the plan found (TALOS's `ahead` plan, measured: from
-    knot 10 a step at 9020.8 against 11999.4, from knot 14 a plan at 11449.1), so the build,
-    which has the time, tries them all; the mode search tries the plan's own knot. With `grounded`,
+    (plan, its check). Which knot the continuation starts from changes the plan found (TALOS's
+    `ahead` plan, measured: from knot 10 a step at 9020.8 against 11999.4, from knot 14 a plan at
+    11449.1), so the build, which has the time, tries them all; the mode search tries the plan's
+    own knot. With `grounded`,
     a plan that takes no step has the continuation of each of its feet, whatever their loads
     (TALOS's `left` plan keeps a fifth of its weight or more on each foot; docs/design.md, "TALOS to
     the side")."""

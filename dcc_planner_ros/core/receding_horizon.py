@@ -464,6 +464,8 @@ class RecedingHorizonPlanner:
                 return None
             foot, knot = found
             first = knot if first is None else first
+        elif first is None:
+            raise ValueError(f"the {foot} foot's lift-off needs the knot it starts from")
         P = self.problem
         tried = P.solve(chi, refs, guess=sol, warm=False, budget=budget, unloaded={foot: first})
         spent_s, spent_it = tried.solve_time_s, tried.iterations
