@@ -209,6 +209,8 @@ dcc_planner:
       progress_yaw: 0.02
       # the first search of a stall solves the cycle from the shipped first plan of the nearest direction, moved under the robot, the second from its mirror image; the next ones through the sliding gate of each foot in turn
       library_seed: false
+      # a stall's first search where the cycle's plan keeps both feet down and unloads neither under a tenth of the weight: the lift-off continuation of the foot less loaded at the horizon's end, from this many knots before it (0: not tried)
+      late_lift_off: 0
       # the sliding gate of the seeded foot on the ground in the continuation (complementarity.foot_planar_dcc)
       slide: 0.3
       # the continuation's steps: the seeded foot's load, as a share of the weight m|g|, over which its gate falls by e, in each solve before the configured problem

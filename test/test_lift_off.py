@@ -59,6 +59,28 @@ def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(i
         planner.lift_off(chi, None, sol, budget=False, foot="left")
 
 
+def test_the_late_lift_off_is_the_foot_less_loaded_at_the_horizons_end_when_none_unloads_under_the_share(
+        icub_problem):
+    # mode_search.late_lift_off: the straight walk's stall with both feet down, the trailing foot's
+    # load falling from 160 to 65 N (docs/design.md, "The cycle's budget and the trailing foot")
+    late = icub_problem
+    planner = RecedingHorizonPlanner(late)
+    assert planner.late_lift_off_foot(plan_with_loads(late, np.full(late.N + 1, 0.5))[1]) is None  # off
+    # the rule reads the planner's settings only (no problem is rebuilt for an option of the search)
+    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 4})
+    _, sol = plan_with_loads(late, np.linspace(0.4, 0.7, late.N + 1))    # the right foot unloading to 0.3
+    assert planner.lift_off_foot(sol) is None
+    assert planner.late_lift_off_foot(sol) == ("right", late.N - 4)
+    # a lift-off the plan began comes first (lift_off_foot); so does a foot the plan lifts
+    _, sol = plan_with_loads(late, np.linspace(0.5, 0.02, late.N + 1))
+    assert planner.late_lift_off_foot(sol) is None
+    X = sol.X.copy()
+    p_B = late.X.get_np(X[5], "p_B").copy()
+    late.X.set_np(X[5], "p_B", p_B + [0.0, 0.0, 2 * GROUND_HEIGHT])
+    lifted = Solution.unsolved(late.pack(X, sol.U), X, sol.U, sol.lam_g, sol.lam_x, "test plan")
+    assert planner.late_lift_off_foot(lifted) is None
+
+
 def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_problem):
     P = icub_problem
     planner = RecedingHorizonPlanner(P)

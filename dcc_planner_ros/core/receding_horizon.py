@@ -385,6 +385,9 @@ class RecedingHorizonPlanner:
         if not self._lift_off_tried:     # a stall's first search: the lift-off, if the plan has one
             self._lift_off_tried = True
             found = self.lift_off(chi, refs, sol, budget=True)
+            late = self.late_lift_off_foot(sol)
+            if found is None and late is not None:
+                found = self.lift_off(chi, refs, sol, budget=True, foot=late[0], first=late[1])
             if found is not None:
                 tried, seed, spent_s, spent_it = found
                 return self._kept(sol, tried, seed, spent_s, spent_it, attempts)
@@ -425,6 +428,25 @@ class RecedingHorizonPlanner:
         less loaded if both are."""
         candidates = self.grounded_feet(sol, LIFT_OFF_SHARE)
         return min(candidates)[1:] if candidates else None
+
+    def late_lift_off_foot(self, sol: Solution) -> tuple[str, int] | None:
+        """With ``mode_search.late_lift_off`` (L knots), for a plan that keeps both feet on the ground and
+        unloads neither under LIFT_OFF_SHARE: the foot less loaded at the horizon's last knot, and the
+        knot N - L; else None.
+
+        Measured on the straight walk's stall (the set of options in docs/design.md, "The cycle's
+        budget and the trailing foot's last step"): feet 0.35 m apart, the trailing foot's load falling
+        from 160 to 65 N along the horizon and never lifted, cost 411.8. Its lift-off from knot 14, 16
+        or 18 of 20 stepped it in, 302.7, 250.7 and 302.3, passing the checks; from knot 10 it cost
+        more (591.8) and from 6 and 12 the bounded solve failed. A step put late in the horizon has the
+        weight shift before it, and the next cycles move it earlier as the horizon recedes."""
+        late = self.settings.mode_search.late_lift_off
+        feet = self.grounded_feet(sol)
+        if not late or len(feet) < len(self.problem.feet_index) or self.lift_off_foot(sol) is not None:
+            return None
+        F = self.problem.X.get_np(sol.X, "f")[-1, 2, :]
+        foot = min(self.problem.feet_index, key=lambda name: F[self.problem.feet_index[name]].sum())
+        return foot, max(self.problem.N - late, 1)
 
     def grounded_feet(self, sol: Solution, share: float = np.inf) -> list[tuple[float, str, int]]:
         """(least load [N], foot, first knot under `share` of m|g|) of each foot that never leaves
@@ -470,8 +492,15 @@ class RecedingHorizonPlanner:
         tried = P.solve(chi, refs, guess=sol, warm=False, budget=budget, unloaded={foot: first})
         spent_s, spent_it = tried.solve_time_s, tried.iterations
         if tried.status not in STOPPED and tried.success:
-            tried = P.solve(chi, refs, guess=tried, budget=budget)
+            bounded = tried
+            tried = P.solve(chi, refs, guess=bounded, budget=budget)
             spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
+            if not tried.success and tried.status not in STOPPED:
+                # the bound's multipliers do not fit the free problem: measured on the straight walk's
+                # stall, the warm-started free solve ended in restoration failure after 4-5 iterations
+                # from two bounded plans, and from their primal alone converged in 63 and 70
+                tried = P.solve(chi, refs, guess=bounded, warm=False, budget=budget)
+                spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
         return tried, f"{foot} foot lift-off from knot {first}", spent_s, spent_it
 
     def _sliding_gate(self, chi: np.ndarray, refs: References, sol: Solution, less_loaded: bool

@@ -327,6 +327,10 @@ class ModeSearchSettings:
                                      "plan of the nearest direction, moved under the robot, the second "
                                      "from its mirror image; the next ones through the sliding gate of "
                                      "each foot in turn")
+    late_lift_off: int = param(0, "a stall's first search where the cycle's plan keeps both feet down and "
+                                  "unloads neither under a tenth of the weight: the lift-off continuation of "
+                                  "the foot less loaded at the horizon's end, from this many knots before it "
+                                  "(0: not tried)", lo=0, hi=1000)
     slide: float = param(0.3, "the sliding gate of the seeded foot on the ground in the continuation "
                               "(complementarity.foot_planar_dcc)", lo=0.0, hi=1.0)
     slide_loads: list = param([0.5, 0.2, 0.1], "the continuation's steps: the seeded foot's load, as a share "
