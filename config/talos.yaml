@@ -2,7 +2,10 @@
 # at the half-sitting posture. Contact model and weights as for iCub; the force-rate bound and the
 # angular-momentum bound scale with the mass (90.3 kg against iCub's 28.3 kg); the lowest CoM
 # height (55) is 0.8 m, 91 % of the standing CoM, where TALOS's plans otherwise crouch in a split
-# stance (docs/design.md, "TALOS's lowest CoM"). Units are SI.
+# stance (docs/design.md, "TALOS's lowest CoM"). Intervals of 0.14 s, a 2.8 s horizon, in which a
+# side step pays (TALOS's pendulum time is 1.4 times iCub's), and a 60 s cycle budget, within which
+# a cycle that finds the next step converges (docs/design.md, "TALOS to the side", "The cycle's
+# budget"). Units are SI.
 dcc_planner:
   ros__parameters:
     robot:
@@ -30,7 +33,7 @@ dcc_planner:
       # number of control intervals N in the horizon
       knots: 20
       # duration of one interval [s]
-      dt: 0.1
+      dt: 0.14
       # what an interval's rows and costs read at its end: 'knot', x_k+1; 'prediction', x_k + dt f(x_k, u_k) (the stage form) (knot | prediction)
       interval_end: knot
     contact:
@@ -151,7 +154,7 @@ dcc_planner:
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
       # CPU-time budget of a warm cycle's solve, retry and recovery together [s]
-      warm_max_cpu_time: 30.0
+      warm_max_cpu_time: 60.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
       # structured (one interval's derivatives compiled to C) or casadi (the whole horizon, virtual machine) (structured | casadi)
