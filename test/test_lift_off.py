@@ -62,7 +62,7 @@ def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(i
 def test_the_late_lift_off_is_the_foot_less_loaded_at_the_horizons_end_when_none_unloads_under_the_share(
         icub_problem):
     # mode_search.late_lift_off: the straight walk's stall with both feet down, the trailing foot's
-    # load falling from 160 to 65 N (docs/design.md, "The cycle's budget and the trailing foot")
+    # load falling from 160 to 65 N (docs/design.md, "The trailing foot's last step")
     late = icub_problem
     planner = RecedingHorizonPlanner(late)
     assert planner.late_lift_off_foot(plan_with_loads(late, np.full(late.N + 1, 0.5))[1]) is None  # off

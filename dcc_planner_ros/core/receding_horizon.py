@@ -357,7 +357,9 @@ class RecedingHorizonPlanner:
 
     def _mode_search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
         """The stalled cycle solved again from a seed, one a search. A stall's first search is the
-        lift-off continuation (lift_off) if the cycle's plan unloads a foot it keeps on the ground;
+        lift-off continuation (lift_off) if the cycle's plan unloads a foot it keeps on the ground,
+        or with ``mode_search.late_lift_off`` that of the foot less loaded at the horizon's end
+        (late_lift_off_foot);
         then, in turn: with ``mode_search.library_seed`` first the shipped plan of the goal's direction moved under the
         robot (plan_library.nearest_direction), then its mirror image, the same step with the other
         foot first (plan_library.lateral_image); then from its own plan through the sliding-gate
@@ -434,12 +436,13 @@ class RecedingHorizonPlanner:
         unloads neither under LIFT_OFF_SHARE: the foot less loaded at the horizon's last knot, and the
         knot N - L; else None.
 
-        Measured on the straight walk's stall (the set of options in docs/design.md, "The cycle's
-        budget and the trailing foot's last step"): feet 0.35 m apart, the trailing foot's load falling
-        from 160 to 65 N along the horizon and never lifted, cost 411.8. Its lift-off from knot 14, 16
-        or 18 of 20 stepped it in, 302.7, 250.7 and 302.3, passing the checks; from knot 10 it cost
-        more (591.8) and from 6 and 12 the bounded solve failed. A step put late in the horizon has the
-        weight shift before it, and the next cycles move it earlier as the horizon recedes."""
+        Measured on the straight walk's stall (the set of options in docs/design.md, "The trailing
+        foot's last step"): feet 0.35 m apart, the trailing foot's load falling from 160 to 65 N
+        along the horizon and never lifted, cost 411.8. Its lift-off from knot 14, 16 or 18 of 20
+        stepped it in, 302.7, 250.7 and 302.3, passing the checks; from knot 10 it cost more (591.8)
+        and from 6 and 12 the bounded solve failed. A step put late in the horizon has the weight
+        shift before it, and the next cycles move it earlier as the horizon recedes. Where the foot
+        lands, and whether it lifts there at all, is the free solve's (lift_off)."""
         late = self.settings.mode_search.late_lift_off
         feet = self.grounded_feet(sol)
         if not late or len(feet) < len(self.problem.feet_index) or self.lift_off_foot(sol) is not None:
@@ -498,7 +501,7 @@ class RecedingHorizonPlanner:
             if not tried.success and tried.status not in STOPPED:
                 # the bound's multipliers do not fit the free problem: measured on the straight walk's
                 # stall, the warm-started free solve ended in restoration failure after 4-5 iterations
-                # from two bounded plans, and from their primal alone converged in 63 and 70
+                # from three bounded plans, and from their primal alone converged in 53-70
                 tried = P.solve(chi, refs, guess=bounded, warm=False, budget=budget)
                 spent_s, spent_it = spent_s + tried.solve_time_s, spent_it + tried.iterations
         return tried, f"{foot} foot lift-off from knot {first}", spent_s, spent_it
