@@ -387,8 +387,8 @@ class RecedingHorizonPlanner:
         if not self._lift_off_tried:     # a stall's first search: the lift-off, if the plan has one
             self._lift_off_tried = True
             found = self.lift_off(chi, refs, sol, budget=True)
-            late = self.late_lift_off_foot(sol)
-            if found is None and late is not None:
+            late = self.late_lift_off_foot(sol) if found is None else None
+            if late is not None:
                 found = self.lift_off(chi, refs, sol, budget=True, foot=late[0], first=late[1])
             if found is not None:
                 tried, seed, spent_s, spent_it = found
