@@ -135,10 +135,14 @@ dcc_planner:
       settle_stance: 0.0
       # distance to the goal within which terminal_com and terminal_support fade in, within settle_yaw of its yaw too (0: at every distance) [m]
       finish_distance: 0.5
+      # yaw error within which terminal_com and terminal_support fade in, with finish_distance (0: settle_yaw) [rad]
+      finish_yaw: 0.0
       # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]
       yaw_step: 0.2
+      # what the feet's yaw target (eq. 61) is yaw_step ahead of: the feet's mean heading (mean) or the heading of the foot nearer the goal yaw (leading); the frame's (62) is always the mean's (mean | leading)
+      foot_yaw_from: mean
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
       # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)

@@ -246,6 +246,34 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
             (k, X.get_np(chi, "h")[3:6], X.get_np(rec.states[k], "h")[3:6])
 
 
+def test_a_walk_resumed_from_a_saved_cycle_solves_that_cycle_as_the_walk_did(problem, icub_settings, tmp_path):
+    """walk --save-cycles, then --resume: the cycle solved again from its saved start (state, warm
+    start, mode-search record) is the walk's own, to the solver's determinism; a saved cycle of
+    another problem's size is refused with a message naming both sizes."""
+    import pickle
+
+    from dcc_planner_ros.apps.walk import load_cycle
+    settings = icub_settings.replace(**{"walk.max_cycles": 2})
+    problem = DCCProblem(problem.robot, settings, problem.sym)
+    saved = tmp_path / "cycles"
+    _, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lambda s: None, problem=problem, log=False,
+                      save_cycles=saved)
+    assert sorted(p.name for p in saved.iterdir()) == ["cycle_000.pkl", "cycle_001.pkl"]
+    assert all(rec.success)
+    summary, again = run_walk(settings, Goal(1.0, 0.0, 0.0), progress=lambda s: None, problem=problem, log=False,
+                              resume=saved / "cycle_001.pkl")
+    assert summary["start"] == {"saved_cycle": str(saved / "cycle_001.pkl"), "cycle": 1}
+    assert summary["cycles"] == 1 and again.t[0] == pytest.approx(rec.t[1])
+    assert np.allclose(again.states[0], rec.states[1])
+    assert again.iterations == rec.iterations[1:]
+    assert np.allclose(again.plans[0], rec.plans[1], atol=1e-9)
+    other = pickle.loads((saved / "cycle_001.pkl").read_bytes())
+    other["n_w"] += 1
+    (tmp_path / "other.pkl").write_bytes(pickle.dumps(other))
+    with pytest.raises(WalkLogError, match=f"{problem.n_w + 1} variables; this one has {problem.n_w}"):
+        load_cycle(tmp_path / "other.pkl", problem)
+
+
 def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub_settings):
     """Every solve stopped after one iteration fails: the walk stops after node.max_consecutive_failures,
     the failure policy of the node's loop (planning_core)."""

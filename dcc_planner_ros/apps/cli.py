@@ -120,8 +120,12 @@ def cmd_walk(args) -> int:
         changes["walk.max_cycles"] = args.max_cycles
     if changes:
         settings = settings.replace(**changes)
-    if args.from_log and not Path(args.from_log).is_file():
-        print(f"walk: --from-log {args.from_log}: no such file", file=sys.stderr)
+    for flag, path in (("--from-log", args.from_log), ("--resume", args.resume)):
+        if path and not Path(path).is_file():
+            print(f"walk: {flag} {path}: no such file", file=sys.stderr)
+            return 2
+    if args.from_log and args.resume:
+        print("walk: --from-log and --resume are two starts; give one", file=sys.stderr)
         return 2
     out = Path(args.out)
     print(f"walk: {settings.robot.name}, {settings.contact.normal}/{settings.contact.planar} complementarity, "
@@ -129,9 +133,10 @@ def cmd_walk(args) -> int:
     start_log = (Path(args.from_log), args.from_cycle) if args.from_log else None
     try:
         summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True),
-                              start_log=start_log)
+                              start_log=start_log, save_cycles=Path(args.save_cycles) if args.save_cycles else None,
+                              resume=Path(args.resume) if args.resume else None)
     except WalkLogError as exc:
-        print(f"walk: cannot start from --from-log: {exc}", file=sys.stderr)
+        print(f"walk: cannot start from {'--resume' if args.resume else '--from-log'}: {exc}", file=sys.stderr)
         return 2
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m, "
           f"yaw error {summary['final_yaw_error_rad']:.3f} rad after {summary['sim_time_s']:.1f} s, "
@@ -303,6 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "(the planner starts cold from it)")
     w.add_argument("--from-cycle", type=int, metavar="K",
                    help="the cycle of --from-log to start from, counted from 0 (default: its last)")
+    w.add_argument("--save-cycles", metavar="DIR",
+                   help="pickle the start of every cycle (state, warm start, mode-search record) to "
+                        "DIR/cycle_NNN.pkl, for --resume")
+    w.add_argument("--resume", metavar="PKL",
+                   help="walk on, warm, from a cycle saved by --save-cycles (the same problem; solver and "
+                        "mode-search options may differ); --max-cycles counts from the walk's start")
     w.add_argument("--out", required=True, help="output folder for summary.json and walk.png")
     w.set_defaults(func=cmd_walk)
 

@@ -10,6 +10,7 @@ its forces, centroidal momentum and CoM follow the OCP's dynamics under the same
 from __future__ import annotations
 
 import json
+import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -206,37 +207,50 @@ def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = Non
 
 def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
              problem: DCCProblem | None = None, log: bool = True,
-             start_log: tuple[Path, int | None] | None = None) -> tuple[dict, WalkRecord]:
+             start_log: tuple[Path, int | None] | None = None, save_cycles: Path | None = None,
+             resume: Path | None = None) -> tuple[dict, WalkRecord]:
     """Walk to the goal from a standing start, or from the state at a cycle of an earlier walk's
     log, `start_log` = (walk.mcap, cycle or None for its last); returns summary.json's content and
     the record. A log that cannot give that state raises WalkLogError before any solve.
 
-    With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``.
+    With `out` and `log`, every cycle's state and outputs go to ``out/walk.mcap``. With
+    `save_cycles`, the start of every cycle (the state, the planner's warm start and mode-search
+    record, the goal monitor's count) is pickled to ``save_cycles/cycle_NNN.pkl``; `resume` walks
+    on from one such file, warm, as the walk did from there (save_cycle, load_cycle): a study of
+    one cycle or of a walk's end costs that cycle or that end, not the walk from standing.
     """
     t_start = time.perf_counter()
     core = PlanningCore(settings, problem)
     problem, planner = core.problem, core.planner
     startup_s = time.perf_counter() - t_start
     start = "standing"
-    if start_log is None:
+    monitor = GoalMonitor(settings.walk)
+    t, first_cycle = 0.0, 0
+    if resume is not None:
+        saved = load_cycle(resume, problem)
+        chi, t, first_cycle, monitor = saved["chi"], saved["t"], saved["cycle"], saved["monitor"]
+        core.restore(saved["core"])
+        start = {"saved_cycle": str(resume), "cycle": first_cycle}
+        progress(f"resuming at cycle {first_cycle} (t {t:.1f} s) from {resume}")
+    elif start_log is None:
         chi = standing_state(problem)
     else:
         chi, cycle = state_from_walk_log(problem, start_log[0], start_log[1], settings.node.contact_height)
         start = {"log": str(start_log[0]), "cycle": cycle}
         progress(f"starting from cycle {cycle} of {start_log[0]}")
     robot = WalkRobot(problem, chi)
-    monitor = GoalMonitor(settings.walk)
     advance = settings.walk.advance_knots
     rec = WalkRecord()
-    rec.t.append(0.0)
+    rec.t.append(t)
     rec.states.append(chi)
     failed = 0
-    t = 0.0
     walk_log = WalkLog(out / "walk.mcap", problem, settings) if out is not None and log else None
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
         walk_log.goal(goal, t0_ns)
-    for cycle in range(settings.walk.max_cycles):
+    for cycle in range(first_cycle, settings.walk.max_cycles):
+        if save_cycles is not None:
+            save_cycle(save_cycles, cycle, t, chi, goal, core, monitor)
         # the receding-horizon loop of the node (planning_core): the plan the robot follows from now,
         # after a failed solve the last converged one from the knot it has reached while it lasts, or
         # with none the standing reference, which the robot holds
@@ -313,6 +327,30 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         plot_walk(problem, rec, summary, out / "walk.png")
     return summary, rec
+
+
+def save_cycle(folder: Path, cycle: int, t: float, chi: np.ndarray, goal: Goal, core: PlanningCore,
+               monitor: GoalMonitor) -> Path:
+    """``folder/cycle_NNN.pkl``: the start of a walk's cycle, as run_walk(resume=...) walks on from it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"cycle_{cycle:03d}.pkl"
+    with path.open("wb") as f:
+        pickle.dump({"cycle": cycle, "t": t, "chi": chi, "goal": goal, "n_w": core.problem.n_w,
+                     "core": core.memory(), "monitor": monitor}, f)
+    return path
+
+
+def load_cycle(path: Path, problem: DCCProblem) -> dict:
+    """A save_cycle file, for `problem`; WalkLogError for one that is unreadable or of another NLP's size."""
+    try:
+        with Path(path).open("rb") as f:
+            saved = pickle.load(f)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
+        raise WalkLogError(f"{path} cannot be read as a saved cycle: {exc}") from None
+    if saved.get("n_w") != problem.n_w or saved["chi"].shape != (problem.X.size,):
+        raise WalkLogError(f"{path} is a cycle of a problem with {saved.get('n_w')} variables; this one "
+                           f"has {problem.n_w} (another robot, horizon or contact model)")
+    return saved
 
 
 def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -> None:

@@ -74,6 +74,18 @@ class PlanningCore:
         self.failures = 0
         self.frame = settings.node.world_frame
 
+    def memory(self) -> dict:
+        """What the next cycle starts from besides its state (RecedingHorizonPlanner.memory, and the
+        last plan for a failed cycle to fall back on)."""
+        return {"planner": self.planner.memory(), "last_plan": self.last_plan,
+                "last_cycle_ns": self.last_cycle_ns, "failures": self.failures}
+
+    def restore(self, memory: dict) -> None:
+        """Start the next cycle from a memory()."""
+        self.planner.restore(memory["planner"])
+        self.last_plan, self.last_cycle_ns, self.failures = (memory["last_plan"], memory["last_cycle_ns"],
+                                                             memory["failures"])
+
     # ------------------------------------------------------------------ state
     def state(self, joints: JointSample, base: BaseSample, stamp_ns: int) -> np.ndarray:
         """chi from the samples; forces from the last plan at this time, or the standing distribution."""

@@ -112,11 +112,15 @@ class RecedingHorizonPlanner:
         self._lift_off_tried = False                       # the lift-off continuation since then
 
     # ------------------------------------------------------------------ references
-    def feet_yaw(self, chi: np.ndarray) -> float:
-        """Mean heading of the two feet."""
+    def foot_yaws(self, chi: np.ndarray) -> tuple[float, float]:
+        """The heading of each foot (left, right)."""
         sym, X = self.problem.sym, self.problem.X
         feet = sym.feet(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), X.get_np(chi, "s"))
-        yl, yr = yaw_of(np.asarray(feet[1])), yaw_of(np.asarray(feet[3]))
+        return yaw_of(np.asarray(feet[1])), yaw_of(np.asarray(feet[3]))
+
+    def feet_yaw(self, chi: np.ndarray) -> float:
+        """Mean heading of the two feet."""
+        yl, yr = self.foot_yaws(chi)
         return math.atan2(math.sin(yl) + math.sin(yr), math.cos(yl) + math.cos(yr))
 
     def centroid(self, chi: np.ndarray) -> np.ndarray:
@@ -161,6 +165,16 @@ class RecedingHorizonPlanner:
         turn = wrap_angle(goal.yaw - now)
         yaw = now if first else now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(quat_from_yaw(yaw))
+        foot_yaw = yaw
+        if tgt.foot_yaw_from == "leading" and not first:
+            # (61)'s target a step ahead of the foot nearer the goal's heading, not of the mean: from the
+            # mean, the lagging foot's step lands just past the leading one (measured in the turn in
+            # place: the left foot from 0.31 rad behind the right to 0.06 ahead, the target), and the
+            # feet's errors then differ by little, so the foot that just stepped, the less loaded, may
+            # step again; from the leading foot, the lagging one is the farther from its target by the
+            # feet's whole difference in heading
+            lead = min(self.foot_yaws(chi), key=lambda y: abs(wrap_angle(goal.yaw - y)))
+            foot_yaw = lead + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - lead)))
         # (58)'s axes: along the direction to the goal, or along the feet's heading, where a walk to the
         # side sways its CoM across the heading as a forward walk does
         if tgt.com_velocity_axes == "heading" and not first:
@@ -181,7 +195,9 @@ class RecedingHorizonPlanner:
         # the horizon's end at the goal, standing over the feet (weights.terminal_com, terminal_support),
         # as the goal nears in position and yaw, whatever the stance: measured with them at every
         # distance, the walk ahead failed its solves 0.8 m from the goal
-        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0, near_yaw))
+        finish_yaw = tgt.finish_yaw or tgt.settle_yaw
+        near_finish_yaw = abs(turn) / finish_yaw if finish_yaw > 0 else 0.0
+        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0, near_finish_yaw))
         # where the CoM is to be at the horizon's end: as far towards the goal as the desired speed
         # takes it in the horizon, and no farther than the goal (weights.terminal_com)
         com = self.problem.X.get_np(chi, "com")[:2]
@@ -189,7 +205,7 @@ class RecedingHorizonPlanner:
         d_com = float(np.linalg.norm(to_goal))
         reach = tgt.com_speed * self.problem.N * self.problem.dt
         com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
-        return References(centroid_target=target, foot_yaw=yaw,
+        return References(centroid_target=target, foot_yaw=foot_yaw,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
@@ -321,6 +337,22 @@ class RecedingHorizonPlanner:
         attempts.append(f"library {entry.name}: {sol.status}")
         sol.extra["library_entry"] = entry.name
         return sol
+
+    # what a cycle carries to the next: the warm start and the mode search's progress (_stalled)
+    MEMORY = ("previous", "_since", "_best", "_stalled_cycles", "_searches", "_lift_off_tried")
+
+    def memory(self) -> dict:
+        """What the next cycle starts from besides its state: the last converged plan, the knots
+        since it, and the mode search's record of progress (``walk --save-cycles``)."""
+        return {name: getattr(self, name) for name in self.MEMORY}
+
+    def restore(self, memory: dict) -> None:
+        """Start the next cycle from a memory() (``walk --resume``)."""
+        unknown = set(memory) - set(self.MEMORY)
+        if unknown:
+            raise ValueError(f"a planner memory with unknown fields {sorted(unknown)}")
+        for name, value in memory.items():
+            setattr(self, name, value)
 
     @property
     def knots_since_plan(self) -> int:

@@ -244,12 +244,18 @@ class TargetSettings:
     finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
                                         "fade in, within settle_yaw of its yaw too (0: at every distance)",
                                    unit="m", lo=0.0, hi=10.0)
+    finish_yaw: float = param(0.0, "yaw error within which terminal_com and terminal_support fade in, with "
+                                   "finish_distance (0: settle_yaw)", unit="rad", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
                                     "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
     yaw_step: float = param(0.2, "how far towards the goal yaw the feet's and frame's yaw targets (eqs. "
                                  "61, 62) move each cycle", unit="rad",
                             lo=0.0, hi=3.2)
+    foot_yaw_from: str = param("mean", "what the feet's yaw target (eq. 61) is yaw_step ahead of: the feet's "
+                                       "mean heading (mean) or the heading of the foot nearer the goal yaw "
+                                       "(leading); the frame's (62) is always the mean's",
+                               choices=("mean", "leading"))
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
     com_velocity_axes: str = param("travel", "W_v's axes (eq. 58): along and across the direction to the goal "
