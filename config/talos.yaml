@@ -142,7 +142,7 @@ dcc_planner:
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]
       yaw_step: 0.2
-      # what the feet's yaw target (eq. 61) is yaw_step ahead of: the feet's mean heading (mean) or the heading of the foot nearer the goal yaw (leading); the frame's (62) is always the mean's (mean | leading)
+      # what each foot's yaw target (eq. 61) is yaw_step ahead of: the feet's mean heading (mean) or the other foot's heading (other); the frame's (62) is always the mean's (mean | other)
       foot_yaw_from: mean
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2

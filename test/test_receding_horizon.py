@@ -64,6 +64,48 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
     assert np.arctan2(v[1], v[0]) == pytest.approx(travel, abs=1e-12)
 
 
+def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_the_other_foot(
+        problem, icub, icub_settings, icub_symbolic):
+    """targets.foot_yaw_from: other. With the left foot turned 0.3 rad towards a goal yaw of 1.57, the
+    right foot's (61) target is a step past the left foot's heading and the left's a step past the
+    right's; the foot nearer the goal than a step is asked for the goal yaw; the chest frame's (62)
+    target is the mean's still. The residual of (61) is zero with each sole at its own target, and the
+    mirror image swaps the feet's targets and negates them."""
+    from dcc_planner_ros.core import costs
+    from dcc_planner_ros.core.mirror import Mirror
+    settings = icub_settings.replace(**{"targets.foot_yaw_from": "other"})
+    default = RecedingHorizonPlanner(problem)
+    problem = DCCProblem(icub, settings, icub_symbolic)
+    planner = RecedingHorizonPlanner(problem)
+    X = problem.X
+    chi = standing_state(problem)
+    s = X.get_np(chi, "s").copy()
+    s[settings.robot.joints.index("l_hip_yaw")] += 0.3
+    X.set_np(chi, "s", s)
+    left, right = planner.foot_yaws(chi)
+    assert left - right == pytest.approx(0.3, abs=0.05)
+    step = settings.targets.yaw_step
+    refs = planner.references(chi, Goal(0.0, 0.0, 1.57))
+    assert refs.yaws() == pytest.approx((right + step, left + step), abs=1e-9)
+    mean_yaw = planner.feet_yaw(chi) + step
+    assert np.allclose(refs.frame_rotation @ planner._frame_standing.T,
+                       [[np.cos(mean_yaw), -np.sin(mean_yaw), 0], [np.sin(mean_yaw), np.cos(mean_yaw), 0], [0, 0, 1]],
+                       atol=1e-9)
+    near = planner.references(chi, Goal(0.0, 0.0, left + 0.05))
+    assert near.yaws() == pytest.approx((right + step, left + 0.05), abs=1e-9)
+    feet = icub_symbolic.feet(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), s)
+    R_left, R_right = np.asarray(feet[1]), np.asarray(feet[3])
+    own = costs.foot_yaw_residual(R_left, R_right, [np.cos(left), np.sin(left)], [np.cos(right), np.sin(right)])
+    shared = costs.foot_yaw_residual(R_left, R_right, [np.cos(left), np.sin(left)])
+    # the turned sole's y axis tilts out of the ground's plane by a milliradian (hip pitch 0.3 rad)
+    assert np.abs(np.asarray(own)).max() < 2e-3 and np.abs(np.asarray(shared)).max() > 0.25
+    image = Mirror(problem).references(refs)
+    assert image.yaws() == pytest.approx((-(left + step), -(right + step)), abs=1e-12)
+    # the mean's target, as before, for both feet by default
+    shared = default.references(chi, Goal(0.0, 0.0, 1.57))
+    assert shared.foot_yaw_right is None and shared.yaws() == pytest.approx((mean_yaw, mean_yaw), abs=1e-9)
+
+
 def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     """ground_contact and support_centre (the reference 'settle') fade in within settle_distance of
     the goal and within settle_yaw of its yaw, both: a turn in place, at its goal's position from

@@ -33,11 +33,12 @@ def com_velocity_residual(h_end, mass: float, com_velocity, travel_cs, axes):
     return ca.sqrt(ca.DM(axes)) * (R_travel.T @ (h_end[0:3] - mass * com_velocity))
 
 
-def foot_yaw_residual(R_left, R_right, yaw_cs):
-    """(59)-(61): each sole's x axis along the heading gamma* (cos, sin), its y axis across it."""
-    c, s = yaw_cs[0], yaw_cs[1]
+def foot_yaw_residual(R_left, R_right, yaw_cs, yaw_cs_right=None):
+    """(59)-(61): each sole's x axis along its heading gamma* (cos, sin), its y axis across it; the
+    right sole's gamma* is `yaw_cs_right` if given, else both feet's is `yaw_cs`."""
     r = []
-    for R in (R_left, R_right):
+    for R, cs in ((R_left, yaw_cs), (R_right, yaw_cs if yaw_cs_right is None else yaw_cs_right)):
+        c, s = cs[0], cs[1]
         l_o, l_perp = R[0:2, 0], R[0:2, 1]
         r += [-s * l_o[0] + c * l_o[1], c * l_perp[0] + s * l_perp[1]]
     return ca.vertcat(*r)

@@ -148,9 +148,11 @@ class Mirror:
                                  np.array([self.control(u, sign) for u in U]))
 
     def references(self, refs: References) -> References:
-        """The references of the mirror image: targets reflected, yaws negated, the feet's gates swapped."""
+        """The references of the mirror image: targets reflected, yaws negated, the feet's gates and
+        headings swapped."""
         return dataclasses.replace(
-            refs, centroid_target=M[:2, :2] @ np.asarray(refs.centroid_target[:2]), foot_yaw=-refs.foot_yaw,
+            refs, centroid_target=M[:2, :2] @ np.asarray(refs.centroid_target[:2]), foot_yaw=-refs.yaws()[1],
+            foot_yaw_right=None if refs.foot_yaw_right is None else -refs.foot_yaw,
             com_velocity=M @ np.asarray(refs.com_velocity), travel_yaw=-refs.travel_yaw,
             frame_rotation=M @ np.asarray(refs.frame_rotation) @ self.frame_reflection,
             slide=tuple(reversed(refs.slide)),

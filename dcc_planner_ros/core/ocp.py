@@ -86,7 +86,7 @@ class References:
     """What the tasks track in one solve (the NLP's parameters)."""
 
     centroid_target: np.ndarray      # p* (x, y) of the mean contact point, eq. (57) [m]
-    foot_yaw: float                  # gamma* of eq. (59)-(61) [rad]
+    foot_yaw: float                  # gamma* of eq. (59)-(61) [rad]: both feet's, or the left's
     com_velocity: np.ndarray         # x'* (3), eq. (58) [m/s]
     travel_yaw: float                # direction of the W_v axes of eq. (58) [rad]
     frame_rotation: np.ndarray       # I R*_frame (3x3), eq. (62)
@@ -100,12 +100,18 @@ class References:
                                      # horizon's last knot (weights.terminal_com) [m]
     finish: float = 1.0              # scale (0..1) of the horizon-end costs (terminal_com,
                                      # terminal_support), faded in as the goal nears (1 = as configured)
+    foot_yaw_right: float | None = None   # the right foot's gamma* where it differs (targets.foot_yaw_from)
+
+    def yaws(self) -> tuple[float, float]:
+        """The left and right feet's gamma* of eq. (61)."""
+        return self.foot_yaw, self.foot_yaw if self.foot_yaw_right is None else self.foot_yaw_right
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.centroid_target[:2], [np.cos(self.foot_yaw), np.sin(self.foot_yaw)],
                                self.com_velocity, [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
                                np.asarray(self.frame_rotation).T.ravel(), [self.settle, self.relaxation],
-                               self.slide, [self.slide_load], self.com_target[:2], [self.finish]])
+                               self.slide, [self.slide_load], self.com_target[:2], [self.finish],
+                               [np.cos(self.yaws()[1]), np.sin(self.yaws()[1])]])
 
 
 # the references' places in the NLP's parameter vector (References.vector)
@@ -121,6 +127,7 @@ REFERENCE.add("slide", 2)                  # left, right
 REFERENCE.add("slide_load", 1)
 REFERENCE.add("com_target", 2)
 REFERENCE.add("finish", 1)
+REFERENCE.add("foot_yaw_right", 2)         # (cos, sin); foot_yaw is then the left foot's
 N_REFERENCE = REFERENCE.size
 REF_SETTLE, REF_RELAXATION = REFERENCE.slices["settle"].start, REFERENCE.slices["relaxation"].start
 
@@ -444,7 +451,8 @@ class DCCProblem:
             "joints": (wts.joint_regularization, costs.joint_residual(u_s, s1, robot.settings.posture,
                                                                        wts.joint_posture_gain)),   # (65)
             "swing": (wts.swing, r_swing),                                                 # (66)
-            "foot_yaw": (wts.foot_yaw, costs.foot_yaw_residual(feet1[1], feet1[3], R.get(ref, "foot_yaw"))),
+            "foot_yaw": (wts.foot_yaw, costs.foot_yaw_residual(feet1[1], feet1[3], R.get(ref, "foot_yaw"),
+                                                                R.get(ref, "foot_yaw_right"))),
             "point_velocity": (wts.point_velocity, r_up),                                  # (67)
             "force_rate": (wts.force_rate, ca.vec(u_f)),                                   # (68), u_f* = 0
             "capture": (w_terminal, self.capture_point(fn)),

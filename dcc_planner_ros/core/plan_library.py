@@ -114,8 +114,9 @@ class Entry:
 
 def _relative_references(vector: np.ndarray, centroid: np.ndarray) -> np.ndarray:
     """The references with the centroid target relative to the centroid, up to the relaxation: without
-    the continuations' parameters (relaxation, sliding gate and its load) and the horizon-end ones
-    (com_target, finish), the vector's last entries."""
+    the continuations' parameters (relaxation, sliding gate and its load), the horizon-end ones
+    (com_target, finish) and the right foot's own heading target (a first plan's is both feet's),
+    the vector's last entries."""
     v = np.array(vector[:REF_RELAXATION], dtype=float)
     v[:2] -= centroid
     return v

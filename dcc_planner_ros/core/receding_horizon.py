@@ -165,16 +165,17 @@ class RecedingHorizonPlanner:
         turn = wrap_angle(goal.yaw - now)
         yaw = now if first else now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
         Rz = rotation_from_quat(quat_from_yaw(yaw))
-        foot_yaw = yaw
-        if tgt.foot_yaw_from == "leading" and not first:
-            # (61)'s target a step ahead of the foot nearer the goal's heading, not of the mean: from the
-            # mean, the lagging foot's step lands just past the leading one (measured in the turn in
-            # place: the left foot from 0.31 rad behind the right to 0.06 ahead, the target), and the
-            # feet's errors then differ by little, so the foot that just stepped, the less loaded, may
-            # step again; from the leading foot, the lagging one is the farther from its target by the
-            # feet's whole difference in heading
-            lead = min(self.foot_yaws(chi), key=lambda y: abs(wrap_angle(goal.yaw - y)))
-            foot_yaw = lead + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - lead)))
+        foot_yaw, foot_yaw_right = yaw, None
+        if tgt.foot_yaw_from == "other" and not first:
+            # each foot's (61) target a step ahead of the other foot's heading, not of their mean: from
+            # the mean, the lagging foot's step lands just past the leading one (measured in the turn in
+            # place: the left foot from 0.31 rad behind the right to 0.06 ahead, the target), the feet's
+            # errors then differ by little, and the foot that just stepped, the less loaded, stepped
+            # again; from the other foot, the foot that just stepped is at its target and the other is
+            # the whole step and the feet's difference from its own (docs/design.md, "Turning in place")
+            left, right = self.foot_yaws(chi)
+            foot_yaw = right + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - right)))
+            foot_yaw_right = left + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - left)))
         # (58)'s axes: along the direction to the goal, or along the feet's heading, where a walk to the
         # side sways its CoM across the heading as a forward walk does
         if tgt.com_velocity_axes == "heading" and not first:
@@ -205,7 +206,7 @@ class RecedingHorizonPlanner:
         d_com = float(np.linalg.norm(to_goal))
         reach = tgt.com_speed * self.problem.N * self.problem.dt
         com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
-        return References(centroid_target=target, foot_yaw=foot_yaw,
+        return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self._frame_standing, settle=settle,
                           com_target=com_target, finish=finish)

@@ -252,10 +252,10 @@ class TargetSettings:
     yaw_step: float = param(0.2, "how far towards the goal yaw the feet's and frame's yaw targets (eqs. "
                                  "61, 62) move each cycle", unit="rad",
                             lo=0.0, hi=3.2)
-    foot_yaw_from: str = param("mean", "what the feet's yaw target (eq. 61) is yaw_step ahead of: the feet's "
-                                       "mean heading (mean) or the heading of the foot nearer the goal yaw "
-                                       "(leading); the frame's (62) is always the mean's",
-                               choices=("mean", "leading"))
+    foot_yaw_from: str = param("mean", "what each foot's yaw target (eq. 61) is yaw_step ahead of: the feet's "
+                                       "mean heading (mean) or the other foot's heading (other); the "
+                                       "frame's (62) is always the mean's",
+                               choices=("mean", "other"))
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
     com_velocity_axes: str = param("travel", "W_v's axes (eq. 58): along and across the direction to the goal "
