@@ -135,8 +135,6 @@ dcc_planner:
       settle_stance: 0.0
       # distance to the goal within which terminal_com and terminal_support fade in, within settle_yaw of its yaw too (0: at every distance) [m]
       finish_distance: 0.5
-      # yaw error within which terminal_com and terminal_support fade in, with finish_distance (0: settle_yaw) [rad]
-      finish_yaw: 0.0
       # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]

@@ -196,9 +196,7 @@ class RecedingHorizonPlanner:
         # the horizon's end at the goal, standing over the feet (weights.terminal_com, terminal_support),
         # as the goal nears in position and yaw, whatever the stance: measured with them at every
         # distance, the walk ahead failed its solves 0.8 m from the goal
-        finish_yaw = tgt.finish_yaw or tgt.settle_yaw
-        near_finish_yaw = abs(turn) / finish_yaw if finish_yaw > 0 else 0.0
-        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0, near_finish_yaw))
+        finish = max(0.0, 1.0 - max(dist / tgt.finish_distance if tgt.finish_distance > 0 else 0.0, near_yaw))
         # where the CoM is to be at the horizon's end: as far towards the goal as the desired speed
         # takes it in the horizon, and no farther than the goal (weights.terminal_com)
         com = self.problem.X.get_np(chi, "com")[:2]

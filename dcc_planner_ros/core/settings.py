@@ -244,8 +244,6 @@ class TargetSettings:
     finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
                                         "fade in, within settle_yaw of its yaw too (0: at every distance)",
                                    unit="m", lo=0.0, hi=10.0)
-    finish_yaw: float = param(0.0, "yaw error within which terminal_com and terminal_support fade in, with "
-                                   "finish_distance (0: settle_yaw)", unit="rad", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
                                     "(the authors' 0.1 m)", unit="m",
                                lo=0.0, hi=2.0)
