@@ -199,7 +199,7 @@ dcc_planner:
       rti_steps: 5
       # the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the stage form, core/stage_rti.py) (piqp | hpipm)
       rti_qp: piqp
-      # after a failed warm solve and its retry: none, or the cold start's continuation from the shifted plan (none | cold-continuation)
+      # after a failed warm solve: none, or the cold start's continuation from the shifted plan after the retry without multipliers, and within settle_distance of the goal from the standing guess (none | cold-continuation)
       recovery: cold-continuation
     mode_search:
       # when the walk stalls, also solve the cycle from a seed (the sliding-gate continuation, or the library seed) and keep the cheaper plan that passes the checks

@@ -274,8 +274,11 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
     settings = icub_settings.replace(**{"walk.max_cycles": 3, "solver.warm_max_cpu_time": 0.01,
                                         "solver.recovery": "none"})
     problem = DCCProblem(problem.robot, settings, problem.sym)
-    _, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None, problem=problem)
+    summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=lambda s: None, problem=problem)
     assert rec.success == [True, False, False]
+    # the summary names each failed cycle with its solves' statuses in turn
+    assert [c["cycle"] for c in summary["failed_cycles"]] == [1, 2]
+    assert all(c["attempts"] == rec.attempts[c["cycle"]] and c["attempts"] for c in summary["failed_cycles"])
     X = problem.X
     for k in (1, 2):
         chi, _ = state_from_walk_log(problem, tmp_path / "walk.mcap", k)

@@ -283,6 +283,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             if "shift_iterations" in sol.extra else ""
         if "mode_search" in sol.extra:
             tail += "  " + mode_search_text(sol.extra["mode_search"])
+        if not sol.success:
+            tail += "  attempts: " + ", ".join(rec.attempts[-1])
         progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
                  f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
         if core.failures >= settings.node.max_consecutive_failures:
@@ -319,6 +321,9 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         # the stalled cycles' mode searches (receding_horizon._mode_search): how often, how often kept
         "mode_searches": len(rec.mode_searches), "mode_searches_kept": sum(bool(m["kept"]) for m in rec.mode_searches),
         "mode_search_cycles": rec.mode_searches,
+        # each failed cycle's solves in turn (receding_horizon.plan: warm, without multipliers, recovery)
+        "failed_cycles": [{"cycle": first_cycle + i, "attempts": a, "iterations": it}
+                          for i, (ok, a, it) in enumerate(zip(rec.success, rec.attempts, rec.iterations)) if not ok],
     }
     if walk_log is not None:
         walk_log.close()

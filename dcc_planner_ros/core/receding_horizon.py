@@ -86,6 +86,11 @@ a lift-off the plan began and did not make (RecedingHorizonPlanner.lift_off): tw
 threshold (contact_state.LOAD_FRACTION), since DCC's invariant band lets a foot 0.1-0.2 mm up carry
 about that (TALOS's first plan: 33-48 N of 886 N)."""
 
+STANDING_FIRST_TOLERANCES = 2.0
+"""Within this many ``walk.goal_tolerance`` of the goal a failed warm solve tries the standing guess's
+continuation before its retries from the shifted plan (RecedingHorizonPlanner._warm_cycle): the
+walk ends standing there anyway."""
+
 
 class RecedingHorizonPlanner:
     """Plans one horizon per cycle from the current state, towards a goal."""
@@ -572,7 +577,9 @@ class RecedingHorizonPlanner:
 
         Warm-started from the last converged plan shifted by the knots elapsed since it was
         made. A failed warm solve is retried from the shifted plan without its multipliers,
-        then (``solver.recovery``) by the cold start's continuation from it; after those the
+        then (``solver.recovery``) by the cold start's continuation from it, and within
+        ``targets.settle_distance`` of the goal from the standing guess (first of them within twice
+        ``walk.goal_tolerance``); after those the
         plan is reported failed and the next cycle tries again from the last converged plan.
         """
         refs = self.references(chi, goal, first=self.previous is None)
@@ -594,7 +601,7 @@ class RecedingHorizonPlanner:
             # within it, and the same on a loaded machine as on a quiet one
             self.problem.deadline = time.thread_time() + self.settings.solver.warm_max_cpu_time
             try:
-                sol = self._warm_cycle(chi, refs, attempts)
+                sol = self._warm_cycle(chi, refs, attempts, self.goal_errors(chi, goal)[0])
                 if self._stalled(chi, goal) and sol.success:
                     sol = self._mode_search(chi, refs, sol, attempts)
             finally:
@@ -606,26 +613,47 @@ class RecedingHorizonPlanner:
             self._since = 0
         return sol
 
-    def _warm_cycle(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
-        """The warm-started solve from the previous plan shifted, and its retries (see plan)."""
+    def _warm_cycle(self, chi: np.ndarray, refs: References, attempts: list, distance: float = np.inf) -> Solution:
+        """The warm-started solve from the previous plan shifted, and its retries (see plan); at
+        `distance` from the goal within ``targets.settle_distance``, also the continuation from the
+        standing guess: first within STANDING_FIRST_TOLERANCES of ``walk.goal_tolerance``, else last."""
         shift = self._since
         sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True,
                                  rti=self.settings.solver.mode == "rti")
         attempts.append(sol.status)
+        w0 = sol.extra["start"]      # the shifted plan (and feasible tail) the retries start from
         if not sol.success and sol.status not in STOPPED and self.settings.solver.mode == "rti":
             # the bounded cycle left it infeasible: Ipopt from the same shifted plan
             sol = _after(sol, self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True))
             attempts.append(sol.status)
+        recovery = self.settings.solver.recovery == "cold-continuation"
+        # settling at the goal, where a standing plan is one the robot can follow: measured on the
+        # diagonal and turning walks with the set of options (docs/design.md, "Each foot's heading"),
+        # a cycle 5-9 cm from the goal failed every attempt from the shifted plan, in restoration,
+        # identically in each run of the walk, and the standing guess's continuation converged after
+        # them; the turning walk's had no budget left for it. Tried first at 0.22 m, it kept a
+        # standing plan where the retry from the shifted plan had kept a step
+        standing = recovery and distance < self.settings.targets.settle_distance
+        first = standing and distance < STANDING_FIRST_TOLERANCES * self.settings.walk.goal_tolerance
+
+        def from_standing(sol: Solution) -> Solution:
+            sol = _after(sol, self._continuation(chi, refs, self._first_guess(chi, "standing"), warm=True,
+                                                 budget=True))
+            attempts.append(f"standing guess: {sol.status}")
+            return sol
+
+        if not sol.success and sol.status not in STOPPED and first:
+            sol = from_standing(sol)
         if not sol.success and sol.status not in STOPPED:
-            w0 = sol.extra["start"]      # the same shifted plan (and feasible tail)
             shifted = Solution.unsolved(w0, *self.problem.unpack(w0), np.zeros_like(self.previous.lam_g),
                                         np.zeros_like(self.previous.lam_x), "shifted")
             sol = _after(sol, self.problem.solve(chi, refs, guess=shifted, warm=False, budget=True))
             attempts.append(sol.status)
-            if not sol.success and sol.status not in STOPPED \
-                    and self.settings.solver.recovery == "cold-continuation":
+            if not sol.success and sol.status not in STOPPED and recovery:
                 sol = _after(sol, self._continuation(chi, refs, shifted, warm=False, budget=True))
                 attempts.append(sol.status)
+            if not sol.success and sol.status not in STOPPED and standing and not first:
+                sol = from_standing(sol)
         return sol
 
     # ------------------------------------------------------------------ independent checks

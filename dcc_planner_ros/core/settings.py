@@ -309,8 +309,10 @@ class SolverSettings:
     rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps)", lo=1, hi=100)
     rti_qp: str = param("piqp", "the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the "
                                 "stage form, core/stage_rti.py)", choices=("piqp", "hpipm"))
-    recovery: str = param("cold-continuation", "after a failed warm solve and its retry: none, or the cold "
-                                               "start's continuation from the shifted plan",
+    recovery: str = param("cold-continuation", "after a failed warm solve: none, or the cold start's "
+                                               "continuation from the shifted plan after the retry without "
+                                               "multipliers, and within settle_distance of the goal from "
+                                               "the standing guess",
                           choices=("none", "cold-continuation"))
 
 
