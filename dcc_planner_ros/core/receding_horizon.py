@@ -87,9 +87,9 @@ threshold (contact_state.LOAD_FRACTION), since DCC's invariant band lets a foot 
 about that (TALOS's first plan: 33-48 N of 886 N)."""
 
 STANDING_FIRST_TOLERANCES = 2.0
-"""Within this many ``walk.goal_tolerance`` of the goal a failed warm solve tries the standing guess's
-continuation before its retries from the shifted plan (RecedingHorizonPlanner._warm_cycle): the
-walk ends standing there anyway."""
+"""Within this many ``walk.goal_tolerance`` of the goal, and ``walk.yaw_tolerance`` of its yaw, a failed
+warm solve tries the standing guess's continuation before its retries from the shifted plan
+(RecedingHorizonPlanner._warm_cycle): the walk ends standing there anyway."""
 
 
 class RecedingHorizonPlanner:
@@ -579,7 +579,7 @@ class RecedingHorizonPlanner:
         made. A failed warm solve is retried from the shifted plan without its multipliers,
         then (``solver.recovery``) by the cold start's continuation from it, and within
         ``targets.settle_distance`` of the goal from the standing guess (first of them within twice
-        ``walk.goal_tolerance``); after those the
+        ``walk.goal_tolerance`` and ``walk.yaw_tolerance``); after those the
         plan is reported failed and the next cycle tries again from the last converged plan.
         """
         refs = self.references(chi, goal, first=self.previous is None)
@@ -601,7 +601,7 @@ class RecedingHorizonPlanner:
             # within it, and the same on a loaded machine as on a quiet one
             self.problem.deadline = time.thread_time() + self.settings.solver.warm_max_cpu_time
             try:
-                sol = self._warm_cycle(chi, refs, attempts, self.goal_errors(chi, goal)[0])
+                sol = self._warm_cycle(chi, refs, attempts, *self.goal_errors(chi, goal))
                 if self._stalled(chi, goal) and sol.success:
                     sol = self._mode_search(chi, refs, sol, attempts)
             finally:
@@ -613,10 +613,12 @@ class RecedingHorizonPlanner:
             self._since = 0
         return sol
 
-    def _warm_cycle(self, chi: np.ndarray, refs: References, attempts: list, distance: float = np.inf) -> Solution:
+    def _warm_cycle(self, chi: np.ndarray, refs: References, attempts: list, distance: float = np.inf,
+                    yaw_error: float = np.inf) -> Solution:
         """The warm-started solve from the previous plan shifted, and its retries (see plan); at
         `distance` from the goal within ``targets.settle_distance``, also the continuation from the
-        standing guess: first within STANDING_FIRST_TOLERANCES of ``walk.goal_tolerance``, else last."""
+        standing guess: first within STANDING_FIRST_TOLERANCES of ``walk.goal_tolerance`` and of
+        ``walk.yaw_tolerance`` (`yaw_error`), else last."""
         shift = self._since
         sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True,
                                  rti=self.settings.solver.mode == "rti")
@@ -634,7 +636,10 @@ class RecedingHorizonPlanner:
         # them; the turning walk's had no budget left for it. Tried first at 0.22 m, it kept a
         # standing plan where the retry from the shifted plan had kept a step
         standing = recovery and distance < self.settings.targets.settle_distance
-        first = standing and distance < STANDING_FIRST_TOLERANCES * self.settings.walk.goal_tolerance
+        # a turn in place is at its goal's position all along: only near its yaw too (measured: with the
+        # distance alone its walk ended with the right foot twice and a point sliding at 13.4 mm/s)
+        first = standing and distance < STANDING_FIRST_TOLERANCES * self.settings.walk.goal_tolerance \
+            and yaw_error < STANDING_FIRST_TOLERANCES * self.settings.walk.yaw_tolerance
 
         def from_standing(sol: Solution) -> Solution:
             sol = _after(sol, self._continuation(chi, refs, self._first_guess(chi, "standing"), warm=True,
