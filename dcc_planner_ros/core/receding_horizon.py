@@ -166,9 +166,13 @@ class RecedingHorizonPlanner:
         speed = tgt.com_speed * min(1.0, dist / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
         # the yaw targets move towards the goal yaw progressively too: asked at once, a 0.5 rad
         # turn (chest frame (62) and feet (61)) made every warm solve fail (Error_In_Step_Computation)
+        def towards_goal(heading: float) -> float:
+            """At most yaw_step from `heading` towards the goal's yaw."""
+            return heading + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - heading)))
+
         now = self.feet_yaw(chi)
         turn = wrap_angle(goal.yaw - now)
-        yaw = now if first else now + max(-tgt.yaw_step, min(tgt.yaw_step, turn))
+        yaw = now if first else towards_goal(now)
         Rz = rotation_from_quat(quat_from_yaw(yaw))
         foot_yaw, foot_yaw_right = yaw, None
         if tgt.foot_yaw_from == "other" and not first:
@@ -179,8 +183,7 @@ class RecedingHorizonPlanner:
             # again; from the other foot, the foot that just stepped is at its target and the other is
             # the whole step and the feet's difference from its own (docs/design.md, "Turning in place")
             left, right = self.foot_yaws(chi)
-            foot_yaw = right + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - right)))
-            foot_yaw_right = left + max(-tgt.yaw_step, min(tgt.yaw_step, wrap_angle(goal.yaw - left)))
+            foot_yaw, foot_yaw_right = towards_goal(right), towards_goal(left)
         # (58)'s axes: along the direction to the goal, or along the feet's heading, where a walk to the
         # side sways its CoM across the heading as a forward walk does
         if tgt.com_velocity_axes == "heading" and not first:
