@@ -1,7 +1,11 @@
 # iCub (example-robot-data's icub.urdf), the authors' published defaults where it
 # gives one. These differ from theirs or are ours: the centroid weight (57), the exact Hessian (they
 # used limited-memory), the CoM speed, Ipopt's acceptable and warm-start options, and the terms
-# marked as additions to the report.
+# marked as additions to the report. What walks in every direction (README, "Walks"; docs/design.md,
+# "Walking in every direction: the default"): the planar gate over the interval, 0.13 m between the
+# feet, the horizon-end CoM terms within 1 m, the settle costs waiting for the stance, each foot's
+# heading a step past the other's, (58)'s axes along the heading, a 60 s cycle budget, 400 tail
+# iterations, and the mode search's shipped-plan seeds and late lift-off.
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.
@@ -45,7 +49,7 @@ dcc_planner:
       # how DCC (14) holds between knots: rate, difference, both_ends or invariant (complementarity.DCC_DISCRETIZATIONS) (rate | difference | both_ends | invariant)
       dcc_discretization: invariant
       # which heights a foot's planar DCC (29)-(31) reads: 'start', the interval's first knot; 'lowest', the points lowest over the interval, at its first knot; 'interval', those points at the lower of its two knots (complementarity.foot_planar_dcc) (start | lowest | interval)
-      planar_gate: start
+      planar_gate: lowest
       # static friction coefficient mu (eq. 49)
       friction_coefficient: 0.3
       # DCC Baumgarte gain K_bs (eq. 14) [1/s]
@@ -68,9 +72,9 @@ dcc_planner:
       max_point_velocity: [2.0, 2.0, 5.0]
     limits:
       # d_min: lateral distance of the left foot's mean point in the right foot's frame, no cross-steps (eq. 53), for parallel feet [m]
-      min_feet_distance: 0.1
+      min_feet_distance: 0.13
       # d_min of eq. (53) for feet whose headings differ by much more than feet_turn_scale; between, d_turned + (d_min - d_turned) exp(-(1 - cos dyaw) / (1 - cos feet_turn_scale)) [m]
-      min_feet_distance_turned: 0.1
+      min_feet_distance_turned: 0.13
       # heading difference of the feet over which eq. (53)'s d_min falls from min_feet_distance towards min_feet_distance_turned (by 1/e at it) [rad]
       feet_turn_scale: 0.3
       # M_hf: bound on the feet's mean-point height difference (eq. 54) [m]
@@ -115,9 +119,9 @@ dcc_planner:
       # the capture point over the centre of pressure at the last knot (an addition to the report) [1/m^2]
       terminal_capture: 100000.0
       # the CoM (x, y) at the last knot at the horizon's travel, x_0 + |x'*| T towards the goal and capped there (an addition to the report) [1/m^2]
-      terminal_com: 0.0
+      terminal_com: 60000.0
       # the CoM (x, y) at the last knot over the mean contact point (an addition to the report) [1/m^2]
-      terminal_support: 0.0
+      terminal_support: 60000.0
       # Gamma_regu_p: contact-point controls towards zero (eq. 67)
       point_velocity: 1.0
       # Gamma_regu_f: force-rate controls towards zero (eq. 68)
@@ -132,19 +136,19 @@ dcc_planner:
       # yaw error to the goal within which they fade in too (a turn in place steps) [rad]
       settle_yaw: 0.5
       # distance of the farther foot from its place in the standing stance at the goal within which the settle costs fade in too (0: not used; the last step in) [m]
-      settle_stance: 0.0
+      settle_stance: 0.1
       # distance to the goal within which terminal_com and terminal_support fade in, within settle_yaw of its yaw too (0: at every distance) [m]
-      finish_distance: 0.5
+      finish_distance: 1.0
       # how far ahead of the mean contact point its target is put each cycle (the authors' 0.1 m) [m]
       target_step: 0.1
       # how far towards the goal yaw the feet's and frame's yaw targets (eqs. 61, 62) move each cycle [rad]
       yaw_step: 0.2
       # what each foot's yaw target (eq. 61) is yaw_step ahead of: the feet's mean heading (mean) or the other foot's heading (other); the frame's (62) is always the mean's (mean | other)
-      foot_yaw_from: mean
+      foot_yaw_from: other
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
       # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)
-      com_velocity_axes: travel
+      com_velocity_axes: heading
     solver:
       # Ipopt tol
       tolerance: 0.001
@@ -155,7 +159,7 @@ dcc_planner:
       # Ipopt max_cpu_time per solve [s]
       max_cpu_time: 300.0
       # CPU-time budget of a warm cycle's solve, retry and recovery together [s]
-      warm_max_cpu_time: 30.0
+      warm_max_cpu_time: 60.0
       # Hessian of the Lagrangian (structured_nlp.py) (gauss-newton | exact | limited-memory)
       hessian: exact
       # structured (one interval's derivatives compiled to C) or casadi (the whole horizon, virtual machine) (structured | casadi)
@@ -181,7 +185,7 @@ dcc_planner:
       # intervals of each tail solve of the feasible shift
       tail_knots: 2
       # Ipopt max_iter of the feasible shift's tail solve
-      tail_max_iterations: 100
+      tail_max_iterations: 400
       # the cold start's first guess: standing, one foot's forces moved to the other (no footstep in it) (standing | unload-left | unload-right)
       first_guess: unload-left
       # converged first plans to warm-start from: 'shipped' (config/plans), a folder, or '' for none
@@ -210,9 +214,9 @@ dcc_planner:
       # a fall of the yaw error that counts as progress [rad]
       progress_yaw: 0.02
       # the first search of a stall solves the cycle from the shipped first plan of the nearest direction, moved under the robot, the second from its mirror image; the next ones through the sliding gate of each foot in turn
-      library_seed: false
+      library_seed: true
       # a stall's first search where the cycle's plan keeps both feet down and unloads neither under a tenth of the weight: the lift-off continuation of the foot less loaded at the horizon's end, from this many knots before it (0: not tried)
-      late_lift_off: 0
+      late_lift_off: 4
       # the sliding gate of the seeded foot on the ground in the continuation (complementarity.foot_planar_dcc)
       slide: 0.3
       # the continuation's steps: the seeded foot's load, as a share of the weight m|g|, over which its gate falls by e, in each solve before the configured problem

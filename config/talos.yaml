@@ -1,6 +1,7 @@
 # TALOS (example-robot-data's talos_reduced.urdf): 22 planned joints (legs 12, torso 2, arms 4 + 4)
-# at the half-sitting posture. Contact model and weights as for iCub; the force-rate bound and the
-# angular-momentum bound scale with the mass (90.3 kg against iCub's 28.3 kg); the lowest CoM
+# at the half-sitting posture. Contact model and weights as for iCub, but without iCub's options for
+# walking in every direction (config/icub.yaml's header: TALOS reaches the side goal without them,
+# and they are not measured on TALOS); the force-rate bound and the angular-momentum bound scale with the mass (90.3 kg against iCub's 28.3 kg); the lowest CoM
 # height (55) is 0.8 m, 91 % of the standing CoM, where TALOS's plans otherwise crouch in a split
 # stance (docs/design.md, "TALOS's lowest CoM"). Intervals of 0.14 s, a 2.8 s horizon, in which a
 # side step pays (TALOS's pendulum time is 1.4 times iCub's), and a 60 s cycle budget, within which

@@ -34,8 +34,11 @@ def standing_references(icub):
 
     def make(problem, chi0, com_velocity=(0.0, 0.0, 0.0)):
         R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
+        v = np.asarray(com_velocity, dtype=float)
+        # the horizon-end CoM target (weights.terminal_com) where that velocity takes the CoM in the horizon
+        com_target = problem.X.get_np(chi0, "com")[:2] + v[:2] * problem.N * problem.dt
         return References(centroid_target=problem.points(chi0)[:2].mean(axis=1), foot_yaw=0.0,
-                          com_velocity=np.asarray(com_velocity, dtype=float), travel_yaw=0.0, frame_rotation=R)
+                          com_velocity=v, travel_yaw=0.0, frame_rotation=R, com_target=com_target)
     return make
 
 

@@ -65,6 +65,7 @@ def test_the_late_lift_off_is_the_foot_less_loaded_at_the_horizons_end_when_none
     # load falling from 160 to 65 N (docs/design.md, "The trailing foot's last step")
     late = icub_problem
     planner = RecedingHorizonPlanner(late)
+    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 0})
     assert planner.late_lift_off_foot(plan_with_loads(late, np.full(late.N + 1, 0.5))[1]) is None  # off
     # the rule reads the planner's settings only (no problem is rebuilt for an option of the search)
     planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 4})
@@ -120,11 +121,11 @@ def test_the_continuation_bounds_only_that_foots_normal_forces_from_its_knot(icu
 def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub_settings, icub_symbolic):
     """The mode search's order (RecedingHorizonPlanner._mode_search) on a plan whose left foot unloads on
     the ground: the lift-off first, then the sliding gates; on a plan with both feet loaded, the
-    sliding gates at once. Real Ipopt solves, each stopped by a budget of a tenth of a second, so
+    sliding gates at once, or the late lift-off first when it is on (the default). Real Ipopt solves, each stopped by a budget of a tenth of a second, so
     neither plan is kept: what is tested is which seed each search solves."""
     from dcc_planner_ros.core.ocp import DCCProblem
     settings = icub_settings.replace(**{"solver.warm_max_cpu_time": 0.1, "solver.plan_library": "",
-                                        "mode_search.library_seed": False})
+                                        "mode_search.library_seed": False, "mode_search.late_lift_off": 0})
     P = DCCProblem(icub, settings, icub_symbolic)
     planner = RecedingHorizonPlanner(P)
     chi, sol = plan_with_loads(P, np.linspace(0.5, 0.02, P.N + 1))
@@ -141,6 +142,13 @@ def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub
     attempts = []
     planner._mode_search(chi, refs, standing, attempts)
     assert "lift-off" not in attempts[0] and attempts[0].startswith("mode search, ")
+    # with the late lift-off on, a stall with both feet loaded first lifts the foot less loaded at the
+    # horizon's end (equal here: the left) from late_lift_off knots before it
+    planner.reset()
+    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 4})
+    attempts = []
+    planner._mode_search(chi, refs, standing, attempts)
+    assert attempts[0].startswith(f"mode search, left foot lift-off from knot {P.N - 4}")
 
 
 def planner_goal(planner, chi):

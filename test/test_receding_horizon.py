@@ -74,7 +74,8 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     from dcc_planner_ros.core import costs
     from dcc_planner_ros.core.mirror import Mirror
     settings = icub_settings.replace(**{"targets.foot_yaw_from": "other"})
-    default = RecedingHorizonPlanner(problem)
+    mean = RecedingHorizonPlanner(problem)
+    mean.settings = mean.settings.replace(**{"targets.foot_yaw_from": "mean"})
     problem = DCCProblem(icub, settings, icub_symbolic)
     planner = RecedingHorizonPlanner(problem)
     X = problem.X
@@ -101,16 +102,18 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     assert np.abs(np.asarray(own)).max() < 2e-3 and np.abs(np.asarray(shared)).max() > 0.25
     image = Mirror(problem).references(refs)
     assert image.yaws() == pytest.approx((-(left + step), -(right + step)), abs=1e-12)
-    # the mean's target, as before, for both feet by default
-    shared = default.references(chi, Goal(0.0, 0.0, 1.57))
+    # with foot_yaw_from: mean, the mean's target for both feet
+    shared = mean.references(chi, Goal(0.0, 0.0, 1.57))
     assert shared.foot_yaw_right is None and shared.yaws() == pytest.approx((mean_yaw, mean_yaw), abs=1e-9)
 
 
 def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     """ground_contact and support_centre (the reference 'settle') fade in within settle_distance of
     the goal and within settle_yaw of its yaw, both: a turn in place, at its goal's position from
-    the start, is not asked to stand. The horizon-end costs fade in so too, within finish_distance."""
+    the start, is not asked to stand. The horizon-end costs fade in so too, within finish_distance.
+    Without targets.settle_stance, which the next test adds."""
     planner = RecedingHorizonPlanner(problem)
+    planner.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
     tgt = problem.settings.targets
     chi = standing_state(problem)
     c = planner.centroid(chi)
@@ -132,8 +135,8 @@ def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(
     """With targets.settle_stance, settle fades in only as the foot farther from its place in the
     standing stance at the goal (the goal's position and yaw) comes within it: a stance wider than
     standing near the goal still has its last step to take."""
-    settings = icub_settings.replace(**{"targets.settle_stance": 0.1})
-    planner = RecedingHorizonPlanner(DCCProblem(icub, settings, icub_symbolic))
+    planner = RecedingHorizonPlanner(DCCProblem(icub, icub_settings, icub_symbolic))
+    assert planner.settings.targets.settle_stance == pytest.approx(0.1)     # the shipped config's
     chi = standing_state(planner.problem)
     c = planner.centroid(chi)
     assert planner.stance_error(chi, Goal(c[0], c[1], 0.0)) == pytest.approx(0.0, abs=1e-9)
@@ -149,9 +152,10 @@ def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(
     turned = Goal(c[0], c[1], 0.3)
     assert planner.stance_error(chi, turned) == pytest.approx(2 * half_width * np.sin(0.15), rel=1e-6)
     assert planner.references(chi, Goal(c[0], c[1] + 0.2, 0.0)).settle == 0.0
-    # without it (0, the shipped config) the stance does not count
-    assert RecedingHorizonPlanner(DCCProblem(icub, icub_settings, icub_symbolic)).references(chi, aside).settle \
-        == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance, abs=1e-9)
+    # without it (0) the stance does not count
+    planner.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
+    assert planner.references(chi, aside).settle == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance,
+                                                                  abs=1e-9)
 
 
 def test_goal_errors_at_the_standing_start(problem):

@@ -137,7 +137,7 @@ class ContactSettings:
     dcc_discretization: str = param("invariant", "how DCC (14) holds between knots: rate, difference, both_ends "
                                             "or invariant (complementarity.DCC_DISCRETIZATIONS)",
                                     choices=("rate", "difference", "both_ends", "invariant"))
-    planar_gate: str = param("start", "which heights a foot's planar DCC (29)-(31) reads: 'start', the "
+    planar_gate: str = param("lowest", "which heights a foot's planar DCC (29)-(31) reads: 'start', the "
                                       "interval's first knot; 'lowest', the points lowest over the interval, "
                                       "at its first knot; 'interval', those points at the lower of its two "
                                       "knots (complementarity.foot_planar_dcc)",
@@ -163,10 +163,10 @@ class ContactSettings:
 class LimitSettings:
     """Whole-motion constraints and joint limits (eqs. 53-56, 72-75)."""
 
-    min_feet_distance: float = param(0.10, "d_min: lateral distance of the left foot's mean point in the "
+    min_feet_distance: float = param(0.13, "d_min: lateral distance of the left foot's mean point in the "
                                      "right foot's frame, no cross-steps (eq. 53), for parallel feet", unit="m",
                                      lo=0.0, hi=1.0)
-    min_feet_distance_turned: float = param(0.10, "d_min of eq. (53) for feet whose headings differ by much more "
+    min_feet_distance_turned: float = param(0.13, "d_min of eq. (53) for feet whose headings differ by much more "
                                             "than feet_turn_scale; between, d_turned + (d_min - d_turned) "
                                             "exp(-(1 - cos dyaw) / (1 - cos feet_turn_scale))", unit="m",
                                             lo=0.0, hi=1.0)
@@ -215,10 +215,10 @@ class WeightSettings:
     foot_yaw: float = param(2000.0, "Gamma_yaw: both feet towards the goal yaw (eq. 61)", lo=0.0, hi=1e7)
     terminal_capture: float = param(1e5, "the capture point over the centre of pressure at the last knot "
                                          "(an addition to the report)", unit="1/m^2", lo=0.0, hi=1e9)
-    terminal_com: float = param(0.0, "the CoM (x, y) at the last knot at the horizon's travel, x_0 + |x'*| T "
+    terminal_com: float = param(6e4, "the CoM (x, y) at the last knot at the horizon's travel, x_0 + |x'*| T "
                                      "towards the goal and capped there (an addition to the report)",
                                 unit="1/m^2", lo=0.0, hi=1e9)
-    terminal_support: float = param(0.0, "the CoM (x, y) at the last knot over the mean contact point "
+    terminal_support: float = param(6e4, "the CoM (x, y) at the last knot over the mean contact point "
                                          "(an addition to the report)", unit="1/m^2", lo=0.0, hi=1e9)
     point_velocity: float = param(1.0, "Gamma_regu_p: contact-point controls towards zero (eq. 67)",
                                   lo=0.0, hi=1e6)
@@ -238,10 +238,10 @@ class TargetSettings:
                                         "support_centre fade in", unit="m", lo=0.0, hi=10.0)
     settle_yaw: float = param(0.5, "yaw error to the goal within which they fade in too (a turn in place "
                                    "steps)", unit="rad", lo=0.0, hi=3.2)
-    settle_stance: float = param(0.0, "distance of the farther foot from its place in the standing stance at "
+    settle_stance: float = param(0.1, "distance of the farther foot from its place in the standing stance at "
                                       "the goal within which the settle costs fade in too (0: not used; the "
                                       "last step in)", unit="m", lo=0.0, hi=10.0)
-    finish_distance: float = param(0.5, "distance to the goal within which terminal_com and terminal_support "
+    finish_distance: float = param(1.0, "distance to the goal within which terminal_com and terminal_support "
                                         "fade in, within settle_yaw of its yaw too (0: at every distance)",
                                    unit="m", lo=0.0, hi=10.0)
     target_step: float = param(0.1, "how far ahead of the mean contact point its target is put each cycle "
@@ -250,13 +250,13 @@ class TargetSettings:
     yaw_step: float = param(0.2, "how far towards the goal yaw the feet's and frame's yaw targets (eqs. "
                                  "61, 62) move each cycle", unit="rad",
                             lo=0.0, hi=3.2)
-    foot_yaw_from: str = param("mean", "what each foot's yaw target (eq. 61) is yaw_step ahead of: the feet's "
+    foot_yaw_from: str = param("other", "what each foot's yaw target (eq. 61) is yaw_step ahead of: the feet's "
                                        "mean heading (mean) or the other foot's heading (other); the "
                                        "frame's (62) is always the mean's",
                                choices=("mean", "other"))
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
-    com_velocity_axes: str = param("travel", "W_v's axes (eq. 58): along and across the direction to the goal "
+    com_velocity_axes: str = param("heading", "W_v's axes (eq. 58): along and across the direction to the goal "
                                              "(travel) or the feet's yaw target (heading)",
                                    choices=("travel", "heading"))
 
@@ -270,7 +270,7 @@ class SolverSettings:
     max_iterations: int = param(1000, "Ipopt max_iter per solve (a cold start from standing takes 850-2300)",
                                 lo=1, hi=100000)
     max_cpu_time: float = param(300.0, "Ipopt max_cpu_time per solve", unit="s", lo=0.01, hi=1e5)
-    warm_max_cpu_time: float = param(30.0, "CPU-time budget of a warm cycle's solve, retry and recovery "
+    warm_max_cpu_time: float = param(60.0, "CPU-time budget of a warm cycle's solve, retry and recovery "
                                            "together",
                                      unit="s", lo=0.01, hi=1e5)
     hessian: str = param("exact", "Hessian of the Lagrangian (structured_nlp.py)",
@@ -291,7 +291,7 @@ class SolverSettings:
     shift: str = param("feasible", "the warm start's new tail knots: hold (last knot repeated) or feasible "
                                    "(re-solved from the old last knot)", choices=("hold", "feasible"))
     tail_knots: int = param(2, "intervals of each tail solve of the feasible shift", lo=1, hi=50)
-    tail_max_iterations: int = param(100, "Ipopt max_iter of the feasible shift's tail solve", lo=1, hi=10000)
+    tail_max_iterations: int = param(400, "Ipopt max_iter of the feasible shift's tail solve", lo=1, hi=10000)
     first_guess: str = param("unload-left", "the cold start's first guess: standing, one foot's forces "
                                             "moved to the other (no footstep in it)",
                              choices=("standing", "unload-left", "unload-right"))
@@ -329,11 +329,11 @@ class ModeSearchSettings:
                             lo=0.0, hi=1.0)
     progress_yaw: float = param(0.02, "a fall of the yaw error that counts as progress", unit="rad",
                                 lo=0.0, hi=3.2)
-    library_seed: bool = param(False, "the first search of a stall solves the cycle from the shipped first "
+    library_seed: bool = param(True, "the first search of a stall solves the cycle from the shipped first "
                                      "plan of the nearest direction, moved under the robot, the second "
                                      "from its mirror image; the next ones through the sliding gate of "
                                      "each foot in turn")
-    late_lift_off: int = param(0, "a stall's first search where the cycle's plan keeps both feet down and "
+    late_lift_off: int = param(4, "a stall's first search where the cycle's plan keeps both feet down and "
                                   "unloads neither under a tenth of the weight: the lift-off continuation of "
                                   "the foot less loaded at the horizon's end, from this many knots before it "
                                   "(0: not tried)", lo=0, hi=1000)
