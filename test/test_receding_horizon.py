@@ -298,7 +298,8 @@ def test_after_a_failed_solve_the_log_holds_the_plan_the_robot_follows(problem, 
 def test_a_walk_resumed_from_a_saved_cycle_solves_that_cycle_as_the_walk_did(problem, icub_settings, tmp_path):
     """walk --save-cycles, then --resume: the cycle solved again from its saved start (state, warm
     start, mode-search record) is the walk's own, to the solver's determinism; a saved cycle of
-    another problem's size is refused with a message naming both sizes."""
+    another problem's size, or one past the walk's last cycle, is refused with a message naming
+    both."""
     import pickle
 
     from dcc_planner_ros.apps.walk import load_cycle
@@ -316,6 +317,10 @@ def test_a_walk_resumed_from_a_saved_cycle_solves_that_cycle_as_the_walk_did(pro
     assert np.allclose(again.states[0], rec.states[1])
     assert again.iterations == rec.iterations[1:]
     assert np.allclose(again.plans[0], rec.plans[1], atol=1e-9)
+    # walk.max_cycles counts from the walk's start: a saved cycle at or past it is refused by name
+    with pytest.raises(WalkLogError, match=r"cycle_001.pkl is the start of cycle 1, .* \(1\) .* more than 1"):
+        run_walk(settings.replace(**{"walk.max_cycles": 1}), Goal(1.0, 0.0, 0.0), progress=lambda s: None,
+                 problem=problem, log=False, resume=saved / "cycle_001.pkl")
     other = pickle.loads((saved / "cycle_001.pkl").read_bytes())
     other["n_w"] += 1
     (tmp_path / "other.pkl").write_bytes(pickle.dumps(other))

@@ -229,6 +229,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     if resume is not None:
         saved = load_cycle(resume, problem)
         chi, t, first_cycle, monitor = saved["chi"], saved["t"], saved["cycle"], saved["monitor"]
+        if first_cycle >= settings.walk.max_cycles:
+            raise WalkLogError(f"{resume} is the start of cycle {first_cycle}, and walk.max_cycles "
+                               f"({settings.walk.max_cycles}) counts the cycles from the walk's start: "
+                               f"give --max-cycles more than {first_cycle}")
         core.restore(saved["core"])
         start = {"saved_cycle": str(resume), "cycle": first_cycle}
         progress(f"resuming at cycle {first_cycle} (t {t:.1f} s) from {resume}")
