@@ -121,8 +121,9 @@ def test_the_continuation_bounds_only_that_foots_normal_forces_from_its_knot(icu
 def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub_settings, icub_symbolic):
     """The mode search's order (RecedingHorizonPlanner._mode_search) on a plan whose left foot unloads on
     the ground: the lift-off first, then the sliding gates; on a plan with both feet loaded, the
-    sliding gates at once, or the late lift-off first when it is on (the default). Real Ipopt solves, each stopped by a budget of a tenth of a second, so
-    neither plan is kept: what is tested is which seed each search solves."""
+    sliding gates at once, or the late lift-off first when it is on (the default). Real Ipopt
+    solves, each stopped by a budget of a tenth of a second, so neither plan is kept: what is tested
+    is which seed each search solves."""
     from dcc_planner_ros.core.ocp import DCCProblem
     settings = icub_settings.replace(**{"solver.warm_max_cpu_time": 0.1, "solver.plan_library": "",
                                         "mode_search.library_seed": False, "mode_search.late_lift_off": 0})
