@@ -5,7 +5,7 @@
 # "Walking in every direction: the default"): the planar gate over the interval, 0.13 m between the
 # feet, the horizon-end CoM terms within 1 m, the settle costs waiting for the stance, each foot's
 # heading a step past the other's, (58)'s axes along the heading, a 60 s cycle budget, 400 tail
-# iterations, and the mode search's shipped-plan seeds, late lift-off and a stall of 3 cycles.
+# iterations, and the mode search's shipped-plan seeds and late lift-off.
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.
@@ -208,7 +208,7 @@ dcc_planner:
       # when the walk stalls, also solve the cycle from a seed (the sliding-gate continuation, or the library seed) and keep the cheaper plan that passes the checks
       enabled: true
       # cycles without progress towards the goal after which the search runs (and again after as many more)
-      stall_cycles: 3
+      stall_cycles: 5
       # a fall of the distance to the goal that counts as progress [m]
       progress: 0.01
       # a fall of the yaw error that counts as progress [rad]

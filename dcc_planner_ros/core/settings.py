@@ -323,7 +323,7 @@ class ModeSearchSettings:
     enabled: bool = param(True, "when the walk stalls, also solve the cycle from a seed (the sliding-gate "
                                 "continuation, or the library seed) and keep the cheaper plan that passes "
                                 "the checks")
-    stall_cycles: int = param(3, "cycles without progress towards the goal after which the search runs "
+    stall_cycles: int = param(5, "cycles without progress towards the goal after which the search runs "
                                  "(and again after as many more)", lo=1, hi=1000)
     progress: float = param(0.01, "a fall of the distance to the goal that counts as progress", unit="m",
                             lo=0.0, hi=1.0)
