@@ -40,3 +40,14 @@ def test_plans_guess_direction_needs_a_folder_and_a_direction(tmp_path):
         assert out.returncode == 2
         assert "--guess-direction" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())       # nothing solved, nothing written
+
+
+def test_a_case_text_that_is_a_whole_name_selects_that_case_alone():
+    # `bench --case "icub turning"` is the turning walk, whose name is inside the turn in place's
+    from dcc_planner_ros.apps.bench import SCENARIOS, selected
+    assert selected(SCENARIOS, ["icub turning"]) == ["icub turning"]
+    assert selected(SCENARIOS, ["icub turning in place"]) == ["icub turning in place"]
+    assert selected(SCENARIOS, ["icub turn"]) == ["icub turning in place", "icub turning"]
+    assert selected(SCENARIOS, ["icub to the", "talos to the side"]) == ["icub to the left", "icub to the right",
+                                                                      "talos to the side"]
+    assert selected(SCENARIOS, None) == list(SCENARIOS)

@@ -138,6 +138,16 @@ PLANNER_CASES = {
 }
 
 
+def selected(names, only: list | None) -> list[str]:
+    """The case names that ``--case`` texts select, in their order: a text that is a whole name selects
+    that case alone (the turning walk is "icub turning", inside "icub turning in place"), any other
+    text every case whose name contains it; no text, every case."""
+    names = list(names)
+    if not only:
+        return names
+    return [n for n in names if any(o == n if o in names else o in n for o in only)]
+
+
 def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only: list | None = None) -> list[dict]:
     """Receding-horizon cycles from a standing start towards a goal 1 m ahead, per derivative strategy.
 
@@ -153,9 +163,8 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     robot = RobotModel(base.robot)
     sym = SymbolicModel(robot)
     out = []
-    for name, changes in PLANNER_CASES.items():
-        if only and not any(o in name for o in only):
-            continue
+    for name in selected(PLANNER_CASES, only):
+        changes = PLANNER_CASES[name]
         settings = base.replace(**changes, **{"walk.max_cycles": cycles})
         CompileStats.compile_s = 0.0
         t0 = time.perf_counter()
@@ -221,7 +230,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     from .walk import run_walk
 
     out = []
-    names = [n for n in SCENARIOS if not only or any(o in n for o in only)]
+    names = selected(SCENARIOS, only)
     for i, name in enumerate(names):
         robot, goal, changes = SCENARIOS[name]
         settings = load_robot_settings(robot).replace(**changes, **{"walk.max_cycles": max_cycles})

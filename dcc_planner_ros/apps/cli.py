@@ -335,7 +335,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "solvers"],
                    help="suite to run (repeatable; default: model and planner); scenarios: the closed-loop "
                         "walks of the walk issue (long: minutes each)")
-    b.add_argument("--case", action="append", help="only the cases whose name contains this (repeatable)")
+    b.add_argument("--case", action="append",
+                   help="only the cases whose name contains this, or the one case whose whole name it is "
+                        "(repeatable)")
     b.add_argument("--out", help="folder for the scenarios' summary.json, walk.mcap and walk.png")
     b.add_argument("--cycles", type=int, default=5, help="receding-horizon cycles per planner case (default 5)")
     b.add_argument("--robot", action="append", help="robot(s) to bench (default icub)")
