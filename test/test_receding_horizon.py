@@ -65,7 +65,7 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
 
 
 def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_the_other_foot(
-        problem, icub, icub_settings, icub_symbolic):
+        problem, icub_symbolic):
     """targets.foot_yaw_from: other. With the left foot turned 0.3 rad towards a goal yaw of 1.57, the
     right foot's (61) target is a step past the left foot's heading and the left's a step past the
     right's; the foot nearer the goal than a step is asked for the goal yaw; the chest frame's (62)
@@ -73,11 +73,10 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     mirror image swaps the feet's targets and negates them."""
     from dcc_planner_ros.core import costs
     from dcc_planner_ros.core.mirror import Mirror
-    settings = icub_settings.replace(**{"targets.foot_yaw_from": "other"})
-    mean = RecedingHorizonPlanner(problem)
+    # the references read the planner's settings only: one problem serves both options
+    planner, mean = RecedingHorizonPlanner(problem), RecedingHorizonPlanner(problem)
+    planner.settings = settings = planner.settings.replace(**{"targets.foot_yaw_from": "other"})
     mean.settings = mean.settings.replace(**{"targets.foot_yaw_from": "mean"})
-    problem = DCCProblem(icub, settings, icub_symbolic)
-    planner = RecedingHorizonPlanner(problem)
     X = problem.X
     chi = standing_state(problem)
     s = X.get_np(chi, "s").copy()
@@ -131,11 +130,11 @@ def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     assert planner.references(chi, Goal(c[0], c[1], yaw + tgt.settle_yaw / 4)).finish == pytest.approx(0.75, abs=1e-6)
 
 
-def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(icub, icub_settings, icub_symbolic):
+def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(problem, icub_settings):
     """With targets.settle_stance, settle fades in only as the foot farther from its place in the
     standing stance at the goal (the goal's position and yaw) comes within it: a stance wider than
     standing near the goal still has its last step to take."""
-    planner = RecedingHorizonPlanner(DCCProblem(icub, icub_settings, icub_symbolic))
+    planner = RecedingHorizonPlanner(problem)
     assert planner.settings.targets.settle_stance == pytest.approx(0.1)     # the shipped config's
     chi = standing_state(planner.problem)
     c = planner.centroid(chi)
