@@ -21,9 +21,10 @@ def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path, 
     """With --physics the mock robot is the MuJoCo robot, its controller tracking the plans it reads
     back from the node's messages: it stands on, carrying the planned forces."""
     domain = random.randint(100, 200)
-    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "ROS_DOMAIN_ID": "0", "OMP_NUM_THREADS": "1"}      # the demo's own, not the caller's
     out = tmp_path / "run"
     demo = subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", "demo", "--max-cycles", "2",
+                             "--domain-id", str(domain),
                              "--out", str(out), *(["--physics"] if physics else [])], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = rclpy.Context()

@@ -193,8 +193,8 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
 
 
 SCENARIOS = {
-    # name: (robot, goal (x, y, yaw), settings changes): the walk issues' scenarios (forward, and in
-    # every direction), one config
+    # name: (robot, goal (x, y, yaw), settings changes): the scenarios of walking ahead and in
+    # every direction, one config
     "icub straight 1 m": ("icub", (1.0, 0.0, 0.0), {}),
     "icub to the left": ("icub", (0.0, 0.3, 0.0), {}),
     "icub to the right": ("icub", (0.0, -0.3, 0.0), {}),
@@ -223,7 +223,7 @@ def alternating(touchdowns: list[dict]) -> bool:
 
 
 def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=None, out_dir=None) -> list[dict]:
-    """Closed-loop walks (``dcc-planner walk``) of the walk issue's scenarios, with their figures."""
+    """Closed-loop walks (``dcc-planner walk``) of the scenarios in every direction, with their figures."""
     from pathlib import Path
 
     from ..core.receding_horizon import Goal
@@ -263,6 +263,46 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     return out
 
 
+PHYSICS = {
+    # name: (robot, goal (x, y, yaw)): the walks tracked in MuJoCo (``dcc-planner sim``)
+    "icub straight 1 m": ("icub", (1.0, 0.0, 0.0)),
+    "icub to the left": ("icub", (0.0, 0.3, 0.0)),
+    "talos 0.5 m": ("talos", (0.5, 0.0, 0.0)),
+}
+
+
+def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None, out_dir=None) -> list[dict]:
+    """Walks in MuJoCo (``dcc-planner sim``): the plan tracked by the whole-body controller."""
+    import tempfile
+    from pathlib import Path
+
+    from ..core.receding_horizon import Goal
+    from .sim import run
+
+    out = []
+    names = selected(PHYSICS, only)
+    for i, name in enumerate(names):
+        robot, goal = PHYSICS[name]
+        settings = load_robot_settings(robot)
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(out_dir) / ("sim_" + name.replace(" ", "_")) if out_dir else Path(tmp)
+            s = run(settings, Goal(*goal), folder, max_cycles,
+                    progress=(lambda line: progress(i, len(names), f"{name}: {line}")) if progress else
+                    (lambda line: None))
+        out.append({"name": f"physics: {name}", "robot": robot, "goal": list(goal),
+                    "reached": s["reached"], "final_goal_error_m": s["final_goal_error_m"],
+                    "fell": s["fell"], "fall_time_s": s["fall_time_s"], "stance_slip_max_m": s["stance_slip_max_m"],
+                    "normal_force_rms_of_weight": (s["tracking"] or {}).get("normal_force_rms_of_weight",
+                                                                            {"left": float("nan"),
+                                                                             "right": float("nan")}),
+                    "touchdowns": len(s["touchdowns"]), "failed_solves": s["failed_solves"], "cycles": s["cycles"],
+                    "solve_time_s_median": s["solve_time_s"]["median"], "sim_time_s": s["sim_time_s"],
+                    "out": str(folder) if out_dir else None})
+        if progress:
+            progress(i + 1, len(names), name)
+    return out
+
+
 def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5, only: list | None = None,
               out_dir=None) -> dict:
     """All requested suites, one JSON document."""
@@ -277,6 +317,8 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
             out["cases"] += solver_cases(load_robot_settings(robot), repeats=min(cycles, 3), progress=progress)
     if "scenarios" in suites:
         out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
+    if "physics" in suites:
+        out["cases"] += physics_cases(only=only, progress=progress, out_dir=out_dir)
     return out
 
 
@@ -304,6 +346,11 @@ def format_table(result: dict) -> str:
                              f"violation {c['constraint_violation']:.1e}  cost {c['cost']:.1f} "
                              f"(converged {c['reference_cost']:.1f})  first control off by "
                              f"{c['first_control_difference']:.2f}  {c['status']}")
+        elif c["name"].startswith("physics"):
+            lines.append(f"{c['name']:40s} {'reached' if c['reached'] else 'NOT reached':11s} error "
+                         f"{c['final_goal_error_m']:.3f} m  {'fell' if c['fell'] else 'did not fall'}  "
+                         f"stance slip {1e3 * c['stance_slip_max_m']:.1f} mm  "
+                         f"failed {c['failed_solves']}/{c['cycles']}")
         elif "warm_cycle_s" in c:
             first = c["first_plan_attempts"]
             start = "a shipped plan" if first and first[0].startswith("library") else "cold"

@@ -94,7 +94,8 @@ def cmd_sim(args) -> int:
     cycles = args.max_cycles or settings.walk.max_cycles
     print(f"sim: {settings.robot.name}, goal ({args.goal[0]}, {args.goal[1]}, yaw {args.goal[2]}); "
           "building the problem ...", flush=True)
-    summary = run(settings, Goal(*args.goal), Path(args.out), cycles, progress=lambda line: print(line, flush=True))
+    summary = run(settings, Goal(*args.goal), Path(args.out), cycles, progress=lambda line: print(line, flush=True),
+                  real_time=args.real_time)
     fell = f"fell at {summary['fall_time_s']:.2f} s" if summary["fell"] else "did not fall"
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m "
           f"after {summary['sim_time_s']:.1f} s; {fell}; normal force RMS error "
@@ -120,6 +121,10 @@ def cmd_walk(args) -> int:
         changes["walk.max_cycles"] = args.max_cycles
     if changes:
         settings = settings.replace(**changes)
+    if args.real_time and (args.from_log or args.resume or args.save_cycles):
+        print("walk: --real-time walks from standing; --from-log, --resume and --save-cycles are the lockstep "
+              "walk's", file=sys.stderr)
+        return 2
     for flag, path in (("--from-log", args.from_log), ("--resume", args.resume)):
         if path and not Path(path).is_file():
             print(f"walk: {flag} {path}: no such file", file=sys.stderr)
@@ -134,7 +139,7 @@ def cmd_walk(args) -> int:
     try:
         summary, _ = run_walk(settings, Goal(*args.goal), out=out, progress=lambda line: print(line, flush=True),
                               start_log=start_log, save_cycles=Path(args.save_cycles) if args.save_cycles else None,
-                              resume=Path(args.resume) if args.resume else None)
+                              resume=Path(args.resume) if args.resume else None, real_time=args.real_time)
     except WalkLogError as exc:
         print(f"walk: cannot start from {'--resume' if args.resume else '--from-log'}: {exc}", file=sys.stderr)
         return 2
@@ -159,6 +164,10 @@ def cmd_bench(args) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(result, indent=2))
         print(f"wrote {args.json}")
+    if args.markdown:
+        from .results_markdown import write
+        suites = write(Path(args.markdown), result, args.argv)
+        print(f"wrote the {', '.join(suites)} section(s) of {args.markdown}")
     return 0
 
 
@@ -166,10 +175,15 @@ def cmd_demo(args) -> int:
     from .demo import run_demo
     from ..core.settings import robot_config_path
 
+    if args.real_time and args.physics:
+        print("demo: --physics runs the mock robot in lockstep with MuJoCo; --real-time is the kinematic mock "
+              "robot's", file=sys.stderr)
+        return 2
     params = Path(args.params) if args.params else robot_config_path(args.robot)
     out = Path(args.out) if args.out else Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
     summary = run_demo(tuple(args.goal), out, params, time_limit_s=args.time_limit, max_cycles=args.max_cycles,
-                       progress=lambda line: print(line, flush=True), physics=args.physics)
+                       progress=lambda line: print(line, flush=True), physics=args.physics,
+                       real_time=args.real_time, domain_id=args.domain_id)
     print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']} m "
           f"after {summary['cycles']} cycles, {len(summary['touchdowns'])} touchdowns, "
           f"median solve {summary['solve_time_s']['median']:.2f} s")
@@ -314,13 +328,20 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--resume", metavar="PKL",
                    help="walk on, warm, from a cycle saved by --save-cycles (the same problem; solver and "
                         "mode-search options may differ); --max-cycles counts from the walk's start")
+    w.add_argument("--real-time", action="store_true",
+                   help="the robot does not wait for a plan: it follows the plan it has for the wall time each "
+                        "solve takes, and takes the new one up at its knot of then (plan ages in summary.json)")
     w.add_argument("--out", required=True, help="output folder for summary.json and walk.png")
     w.set_defaults(func=cmd_walk)
 
     sm = sub.add_parser("sim", help="the plans tracked in MuJoCo by the whole-body QP controller, without ROS",
                         description="The planner, the inner whole-body QP controller and the robot in MuJoCo in "
-                                    "one loop from standing to a goal; the simulation waits for each plan.")
+                                    "one loop from standing to a goal; the simulation waits for each plan, "
+                                    "or with --real-time goes on tracking the plan it has while the next is solved.")
     _goal_and_robot(sm)
+    sm.add_argument("--real-time", action="store_true",
+                    help="the simulated robot does not wait for a plan: the controller tracks the plan it has for "
+                         "the wall time each solve takes")
     sm.add_argument("--params", help="params file instead of config/<robot>.yaml")
     sm.add_argument("--max-cycles", type=int, help="planning cycles before stopping (default: walk.max_cycles)")
     sm.add_argument("--out", required=True, help="output folder for summary.json and sim.png")
@@ -329,12 +350,15 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="the benchmark suite", description=(
         "Medians and ratios measured in one run. Suites: model (symbolic model evaluation), "
         "planner (receding-horizon cycles per derivative strategy, knots and step), scenarios "
-        "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS), solvers "
+        "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS), physics "
+        "(walks in MuJoCo), solvers "
         "(Ipopt, SQP real-time iteration, fatrop from one warm-start point)."))
     b.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
-    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "solvers"],
+    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "physics", "solvers"],
                    help="suite to run (repeatable; default: model and planner); scenarios: the closed-loop "
-                        "walks of the walk issue (long: minutes each)")
+                        "walks in every direction, physics: walks in MuJoCo (long: minutes each)")
+    b.add_argument("--markdown", metavar="FILE",
+                   help="write each suite run as a section of FILE (docs/results.md), keeping the others")
     b.add_argument("--case", action="append",
                    help="only the cases whose name contains this, or the one case whose whole name it is "
                         "(repeatable)")
@@ -386,6 +410,12 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--physics", action="store_true",
                    help="the mock robot in MuJoCo, tracking the node's references with the whole-body QP controller "
                         "(as sim); summary.json then has the physics figures under 'physics'")
+    d.add_argument("--domain-id", type=int, metavar="N",
+                   help="ROS domain of the demo's processes (default: one of its own, 100-179, so that a robot on "
+                        "another domain never sees the mock robot)")
+    d.add_argument("--real-time", action="store_true",
+                   help="the mock robot in real time (wall clock, no /clock): it moves on while the node solves; "
+                        "summary.json adds the plans' ages, the publish interval and the wall time to the goal")
     d.add_argument("--out", help="run folder (default runs/demo-<date>)")
     d.set_defaults(func=cmd_demo)
 
@@ -417,6 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         return _ros_command(argv[0], argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = argv[1:]                  # the command's own arguments, as a results file quotes them
     if getattr(args, "suite", None) is None and args.command == "bench":
         args.suite = ["model", "planner"]
     if getattr(args, "robot", None) is None and args.command == "bench":

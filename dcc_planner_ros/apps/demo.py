@@ -32,8 +32,15 @@ CHECKS = ("max_complementarity_residual", "max_com_consistency_error", "max_load
 from ..core.settings import load_settings
 
 
-def _spawn(args: list[str], log: Path) -> subprocess.Popen:
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+def private_domain() -> int:
+    """A ROS domain for the demo's own processes, apart from a robot's usual domain 0 (100-179)."""
+    return 100 + os.getpid() % 80
+
+
+def _spawn(args: list[str], log: Path, domain: int) -> subprocess.Popen:
+    # the demo's DDS traffic is in its own domain: the mock robot's state never reaches a real robot's
+    # planner, nor a real robot's state this one
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1", "ROS_DOMAIN_ID": str(domain)}
     return subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", *args], stdout=open(log, "w"),
                             stderr=subprocess.STDOUT, env=env)
 
@@ -50,7 +57,8 @@ def _stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
 
 
 def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_limit_s: float = 900.0,
-             max_cycles: int = 100, progress=print, physics: bool = False) -> dict:
+             max_cycles: int = 100, progress=print, physics: bool = False, real_time: bool = False,
+             domain_id: int | None = None) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped
@@ -61,26 +69,33 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     from msg_conversion.plan import yaw_quaternion
     from msg_conversion.state import stamp_to_ns
 
+    domain = private_domain() if domain_id is None else domain_id
     settings = load_settings(params)
     feet, mass = _feet_and_mass(settings)     # before the processes start: nothing to stop if it fails
     threshold = load_threshold(mass)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "demo.mcap"
-    node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", "use_sim_time:=true",
-                   "-p", f"node.log:={log}"], out / "node.txt")
+    if real_time and physics:
+        raise ValueError("demo: the mock robot with physics runs in lockstep; --real-time is the kinematic one's")
+    node = _spawn(["node", "--ros-args", "--params-file", str(params), "-p", f"use_sim_time:={str(not real_time).lower()}",
+                   "-p", f"node.log:={log}"], out / "node.txt", domain)
     physics_file = out / "physics.json"
     physics_file.unlink(missing_ok=True)
-    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}", "-p", "lockstep:=0.2",
+    mock = _spawn(["mock-robot", "--ros-args", "-p", f"robot_params:={params}", "-p",
+                   "lockstep:=0.0" if real_time else "lockstep:=0.2",
                    *(["-p", "physics:=true", "-p", f"physics_summary:={physics_file}"] if physics else [])],
-                  out / "mock.txt")
-    rclpy.init()
+                  out / "mock.txt", domain)
+    rclpy.init(domain_id=domain)
     demo = rclpy.create_node("dcc_planner_demo")
     reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
     from nav_msgs.msg import Path as PathMsg
-    status, points, forces, coms = [], {}, {}, {}
+    status, points, forces, coms, received = [], {}, {}, {}, {}
+
+    def on_points(m):
+        points[stamp_to_ns(m.header.stamp)] = m
+        received[stamp_to_ns(m.header.stamp)] = time.time_ns()    # the robot's clock: the wall clock
     demo.create_subscription(DiagnosticArray, "dcc_planner/status", status.append, reliable)
-    demo.create_subscription(MultiDOFJointTrajectory, "dcc_planner/contact_points",
-                             lambda m: points.__setitem__(stamp_to_ns(m.header.stamp), m), reliable)
+    demo.create_subscription(MultiDOFJointTrajectory, "dcc_planner/contact_points", on_points, reliable)
     demo.create_subscription(Float64MultiArray, "dcc_planner/contact_forces",
                              lambda m: forces.__setitem__(len(forces), m), reliable)
     demo.create_subscription(PathMsg, "dcc_planner/com_trajectory",
@@ -90,9 +105,9 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
     rows, seen = [], 0
     monitor = GoalMonitor(settings.walk)
     t0 = time.monotonic()
-    last_goal = -1.0
-    progress(f"demo: planner and mock {settings.robot.name} over DDS (ROS_DOMAIN_ID "
-             f"{os.environ.get('ROS_DOMAIN_ID', '0')}), goal ({x}, {y}, yaw {yaw}); the first plan from a "
+    last_goal, goal_sent = -1.0, None
+    progress(f"demo: planner and mock {settings.robot.name} over DDS on this machine, in ROS domain {domain} "
+             f"(--domain-id), goal ({x}, {y}, yaw {yaw}); the first plan from a "
              "shipped plan, or else a cold start")
     try:
         while time.monotonic() - t0 < time_limit_s and len(rows) < max_cycles:
@@ -110,6 +125,7 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
                 g.pose.orientation = yaw_quaternion(yaw)
                 goal_pub.publish(g)
                 last_goal = time.monotonic()
+                goal_sent = goal_sent or time.monotonic()
             cycles = int(values.get("cycles", 0))
             if cycles > seen and "solve_time_s" in values:
                 seen = cycles
@@ -117,17 +133,19 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
                                                     "distance_to_goal_m", "yaw_error_rad", *CHECKS)}
                 rows.append(row)
                 d, e = float(row["distance_to_goal_m"]), float(row["yaw_error_rad"])
-                progress(f"cycle {cycles:3d}  t {0.2 * cycles:5.1f} s  solve {float(row['solve_time_s']):6.2f} s  "
+                clock_s = time.monotonic() - (goal_sent or t0) if real_time else 0.2 * cycles
+                progress(f"cycle {cycles:3d}  t {clock_s:5.1f} s  solve {float(row['solve_time_s']):6.2f} s  "
                          f"it {row['iterations']:>4}  {row['mode']:13s} distance to goal {d:.3f} m  "
                          f"yaw error {e:.3f} rad")
                 if monitor.update(d, e, _both_feet_down(points, forces, feet, threshold)):
                     break
+        wall_to_goal = time.monotonic() - goal_sent if monitor.reached and goal_sent else None
     finally:
         demo.destroy_node()
         rclpy.shutdown()
         node_rc, mock_rc = _stop(node), _stop(mock)
     summary = _summary(settings, goal, out, rows, points, forces, coms, monitor.reached, node_rc, mock_rc, feet,
-                       mass)
+                       mass, received if real_time else None, wall_to_goal if real_time else None)
     if physics:
         # the mock robot's figures in MuJoCo (sim/physics_figures), written as it stopped
         summary["physics"] = json.loads(physics_file.read_text()) if physics_file.exists() else None
@@ -155,9 +173,12 @@ def _both_feet_down(points, forces, feet, threshold) -> bool:
     return feet_down(P, F, feet, threshold)
 
 
-def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass) -> dict:
+def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, mock_rc, feet, mass,
+             received: dict | None = None, wall_to_goal: float | None = None) -> dict:
     """summary.json and demo.png from the messages the demo received; `feet` and `mass` from
-    _feet_and_mass."""
+    _feet_and_mass. In real time, `received` holds when each plan (by its stamp) arrived: its age
+    then, the intervals between plans and the time past each plan's horizon before the next arrived
+    (core.real_time's figures, as the mock robot saw them over DDS)."""
     from msg_conversion.plan import contact_points_to_arrays, forces_from_message
 
     from .walk import plot_run
@@ -186,6 +207,19 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
                   default=None) for k in CHECKS},
         "log": str(out / "demo.mcap"), "node_exit_code": node_rc, "mock_robot_exit_code": mock_rc,
     }
+    if received is not None:
+        from ..core.real_time import RealTimeRecord
+        timing = RealTimeRecord(wall_time_to_goal_s=wall_to_goal)
+        horizon = settings.horizon.knots * settings.horizon.dt
+        order = sorted(received)
+        for i, stamp in enumerate(order):
+            timing.add(float("nan"), (received[stamp] - stamp) * 1e-9, (received[stamp] - order[0]) * 1e-9)
+            if i + 1 < len(order):
+                ends, arrives = (stamp + horizon * 1e9), received[order[i + 1]]
+                timing.without_plan_s += max(0.0, (arrives - max(ends, received[stamp])) * 1e-9)
+        summary.update(timing.summary())
+        summary.pop("cycle_wall_time_s")
+        summary["sim_time_s"] = (max(received.values()) - order[0]) * 1e-9 if order else 0.0
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if n:
         com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,

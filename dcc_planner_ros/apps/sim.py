@@ -83,6 +83,7 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, lo
         **{k: max((c[k] for c in result.cycles if c["success"]), default=0.0)
            for k in ("max_complementarity_residual", "max_com_consistency_error")},
         "log": log,
+        **(result.timing.summary() if result.timing is not None else {}),
         **physics_figures(result, robot),
         "cycle_log": result.cycles,
     }
@@ -140,13 +141,13 @@ def plot(result, path: Path, model=None, snapshots: int = 6) -> None:
     plt.close(fig)
 
 
-def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=print) -> dict:
+def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=print, real_time: bool = False) -> dict:
     from ..core.planning_core import PlanningCore
     out.mkdir(parents=True, exist_ok=True)
     core = PlanningCore(settings)
     log = SimLog(out / "sim.mcap", core.problem, settings)
     try:
-        result, core, sim = run_sim(settings, goal, max_cycles, progress, log=log, core=core)
+        result, core, sim = run_sim(settings, goal, max_cycles, progress, log=log, core=core, real_time=real_time)
     finally:
         log.close()
     summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep),

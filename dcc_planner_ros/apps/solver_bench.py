@@ -1,4 +1,4 @@
-"""The solvers CasADi ships, side by side on one receding-horizon cycle (issue 6).
+"""The solvers CasADi ships, side by side on one receding-horizon cycle.
 
 One warm-start point is made with the project's own loop: the cold start from standing towards a
 goal 1 m ahead, the kinematic robot following the plan's first intervals, the previous plan shifted

@@ -8,7 +8,7 @@ from ..core.complementarity import NORMAL_KINDS
 from ..core.settings import Settings
 from .toy_problem import ToyResult, solve_toy
 
-# The authors' published means on their machine (the issue, from the method's paper).
+# The authors' published means on their machine (from the method's paper).
 PUBLISHED = {
     "dcc": {"solve_time_s": 0.052, "mean_complementarity": 1.27e-3},
     "classical": {"solve_time_s": 0.080, "mean_complementarity": 2.05e-3},

@@ -21,8 +21,10 @@ from ..core.contact_state import feet_down, load_threshold, touchdowns
 from ..core.goal_monitor import GoalMonitor
 from ..core.kinematic_robot import KinematicRobot
 from ..core.ocp import DCCProblem
-from ..core.planner_state import standing_state, state_from_estimate
+from ..core.plan_data import BaseSample, JointSample
+from ..core.planner_state import standing_state, state_from_configuration, state_from_estimate
 from ..core.planning_core import PlanningCore, check_values
+from ..core.real_time import PlanFollower, RealTimeRecord, knots_spanned
 from ..core.receding_horizon import Goal, mode_search_text
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
@@ -141,25 +143,35 @@ class WalkLog:
     def cycle(self, chi: np.ndarray, plan, holding: bool = False) -> None:
         """One cycle: the robot's state chi and the references (a PlanData) it follows from now, or,
         `holding`, the standing reference (the robot then holds its state, at rest)."""
-        from msg_conversion.plan import plan_messages
+        P, ns = self.problem, self.settings.node
+        stamp_ns = plan.stamp_ns
+        # the pose is the robot's own; the velocities are those it executes now, the plan's first
+        still = 0.0 if holding else 1.0
+        self.state(JointSample(P.X.get_np(chi, "s"), still * plan.joint_velocities[0], stamp_ns),
+                   BaseSample(P.X.get_np(chi, "p_B"), P.X.get_np(chi, "rho"), still * plan.base_linear_velocities[0],
+                              still * plan.base_angular_velocities[0], ns.world_frame, ns.base_frame, stamp_ns))
+        self.plan(plan, stamp_ns)
+
+    def state(self, joints: JointSample, base: BaseSample) -> None:
+        """The robot's state as the node receives it: joint_states and odom, at their stamp."""
         from nav_msgs.msg import Odometry
         from sensor_msgs.msg import JointState
 
-        from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry
-        from ..core.planning_core import sole_placements
-        P, ns = self.problem, self.settings.node
-        stamp_ns = plan.stamp_ns
+        from msg_conversion.state import fill_joint_state, fill_odometry
         js, odom = JointState(), Odometry()
-        # the pose is the robot's own; the velocities are those it executes now, the plan's first
-        still = 0.0 if holding else 1.0
-        fill_joint_state(js, plan.joint_names, P.X.get_np(chi, "s"), still * plan.joint_velocities[0], stamp_ns)
-        fill_odometry(odom, BaseSample(P.X.get_np(chi, "p_B"), P.X.get_np(chi, "rho"),
-                                       still * plan.base_linear_velocities[0], still * plan.base_angular_velocities[0],
-                                       ns.world_frame, ns.base_frame, stamp_ns))
-        self.log.write("joint_states", js, stamp_ns)
-        self.log.write("odom", odom, stamp_ns)
-        for topic, msg in plan_messages(plan, sole_placements(P, plan)).items():
-            self.log.write(topic, msg, stamp_ns)
+        fill_joint_state(js, list(self.problem.robot.settings.joints), joints.positions, joints.velocities,
+                         joints.stamp_ns)
+        fill_odometry(odom, base)
+        self.log.write("joint_states", js, joints.stamp_ns)
+        self.log.write("odom", odom, base.stamp_ns)
+
+    def plan(self, plan, log_time_ns: int) -> None:
+        """Every output of a plan, logged at `log_time_ns` (when the robot takes it up), stamped with
+        the state's time it was planned from."""
+        from msg_conversion.plan import plan_messages
+        from ..core.planning_core import sole_placements
+        for topic, msg in plan_messages(plan, sole_placements(self.problem, plan)).items():
+            self.log.write(topic, msg, log_time_ns, plan.stamp_ns)
 
     def close(self) -> None:
         self.log.close()
@@ -208,7 +220,7 @@ def state_from_walk_log(problem: DCCProblem, path: Path, cycle: int | None = Non
 def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=print,
              problem: DCCProblem | None = None, log: bool = True,
              start_log: tuple[Path, int | None] | None = None, save_cycles: Path | None = None,
-             resume: Path | None = None) -> tuple[dict, WalkRecord]:
+             resume: Path | None = None, real_time: bool = False, clock=time.perf_counter) -> tuple[dict, WalkRecord]:
     """Walk to the goal from a standing start, or from the state at a cycle of an earlier walk's
     log, `start_log` = (walk.mcap, cycle or None for its last); returns summary.json's content and
     the record. A log that cannot give that state raises WalkLogError before any solve.
@@ -218,7 +230,14 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     record, the goal monitor's count) is pickled to ``save_cycles/cycle_NNN.pkl``; `resume` walks
     on from one such file, warm, as the walk did from there (save_cycle, load_cycle): a study of
     one cycle or of a walk's end costs that cycle or that end, not the walk from standing.
+
+    In lockstep (the default) the robot waits for each plan and follows its first
+    ``walk.advance_knots`` intervals. With `real_time` it does not wait (core.real_time): it follows
+    the plan it has for the wall time (`clock`) each cycle takes, and plans are taken up late.
     """
+    if real_time and (resume is not None or start_log is not None or save_cycles is not None):
+        raise WalkLogError("a walk in wall-clock time starts standing: --resume, --from-log and "
+                           "--save-cycles are the lockstep walk's")
     t_start = time.perf_counter()
     core = PlanningCore(settings, problem)
     problem, planner = core.problem, core.planner
@@ -242,63 +261,20 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         chi, cycle = state_from_walk_log(problem, start_log[0], start_log[1], settings.node.contact_height)
         start = {"log": str(start_log[0]), "cycle": cycle}
         progress(f"starting from cycle {cycle} of {start_log[0]}")
-    robot = WalkRobot(problem, chi)
-    advance = settings.walk.advance_knots
     rec = WalkRecord()
     rec.t.append(t)
     rec.states.append(chi)
-    failed = 0
     walk_log = WalkLog(out / "walk.mcap", problem, settings) if out is not None and log else None
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
         walk_log.goal(goal, t0_ns)
-    for cycle in range(first_cycle, settings.walk.max_cycles):
-        if save_cycles is not None:
-            save_cycle(save_cycles, cycle, t, chi, goal, core, monitor)
-        # the receding-horizon loop of the node (planning_core): the plan the robot follows from now,
-        # after a failed solve the last converged one from the knot it has reached while it lasts, or
-        # with none the standing reference, which the robot holds
-        result = core.advance(chi, goal, t0_ns + int(round(t * 1e9)))
-        sol = result.solution
-        holding = result.info["mode"] == "standing"
-        if walk_log is not None:
-            walk_log.cycle(chi, result.plan, holding=holding)
-        if not sol.success:
-            failed += 1
-        rec.solve_time_s.append(sol.solve_time_s)
-        rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
-        rec.inertia_corrections.append(sol.extra.get("inertia_corrections", 0))
-        rec.shift_time_s.append(sol.extra.get("shift_time_s", 0.0))
-        rec.iterations.append(sol.iterations)
-        rec.status.append(sol.status)
-        rec.checks.append(result.check)
-        rec.success.append(sol.success)
-        rec.attempts.append(list(sol.extra.get("attempts", [])))
-        rec.plans.append(sol.X)
-        if "mode_search" in sol.extra:
-            rec.mode_searches.append({"cycle": cycle, **sol.extra["mode_search"]})
-        chi = robot.chi if holding else robot.follow(result.U, advance)
-        t += advance * problem.dt
-        dist, yaw_err = planner.goal_errors(chi, goal)
-        rec.t.append(t)
-        rec.states.append(chi)
-        rec.distance.append(dist)
-        tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
-            if "shift_iterations" in sol.extra else ""
-        if "mode_search" in sol.extra:
-            tail += "  " + mode_search_text(sol.extra["mode_search"])
-        if not sol.success:
-            tail += "  attempts: " + ", ".join(rec.attempts[-1])
-        progress(f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {sol.solve_time_s:6.2f} s  it {sol.iterations:4d}  "
-                 f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{tail}")
-        if core.failures >= settings.node.max_consecutive_failures:
-            progress(f"giving up: {core.failures} failed cycles in a row")
-            break
-        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
-            break
+    loop = _real_time_cycles if real_time else _lockstep_cycles
+    chi, t, timing = loop(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log, t0_ns,
+                          save_cycles=save_cycles, clock=clock)
     reached = monitor.reached
     dist, yaw_err = planner.goal_errors(chi, goal)
     times = np.array(rec.solve_time_s)
+    advance = settings.walk.advance_knots
     summary = {
         "robot": settings.robot.name, "complementarity": settings.contact.normal,
         "planar": settings.contact.planar,
@@ -308,7 +284,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "solve_time_s": {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)),
                          "max": float(times.max())},
         "real_time_factor": float(np.median(times)) / (advance * problem.dt),
-        "iterations_median": float(np.median(rec.iterations)), "failed_solves": failed,
+        "iterations_median": float(np.median(rec.iterations)), "failed_solves": sum(not ok for ok in rec.success),
         **iteration_costs(rec),
         "touchdowns": walk_touchdowns(problem, rec.t, rec.states),
         # the checks of every solve (a loaded foot should not slide: the relaxed planar condition
@@ -329,6 +305,14 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "failed_cycles": [{"cycle": first_cycle + i, "attempts": a, "iterations": it}
                           for i, (ok, a, it) in enumerate(zip(rec.success, rec.attempts, rec.iterations)) if not ok],
     }
+    if timing is not None:
+        if reached:
+            timing.wall_time_to_goal_s = t
+        summary.update(timing.summary())
+        # what the robot did: its own contact points under the forces the plans it followed command,
+        # at every knot and between them (RecedingHorizonPlanner.between_knots on the executed states)
+        slip, product, _ = planner.between_knots(np.array(rec.states))
+        summary["executed"] = {"max_loaded_slip_speed_m_s": slip, "max_contact_product_N_m": max(product, 0.0)}
     if walk_log is not None:
         walk_log.close()
     if out is not None:
@@ -336,6 +320,129 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         plot_walk(problem, rec, summary, out / "walk.png")
     return summary, rec
+
+
+def _record(rec: WalkRecord, cycle: int, result, wall_s: float | None = None) -> None:
+    """One cycle's solve in the walk's record."""
+    sol = result.solution
+    rec.solve_time_s.append(sol.solve_time_s if wall_s is None else wall_s)
+    rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
+    rec.inertia_corrections.append(sol.extra.get("inertia_corrections", 0))
+    rec.shift_time_s.append(sol.extra.get("shift_time_s", 0.0))
+    rec.iterations.append(sol.iterations)
+    rec.status.append(sol.status)
+    rec.checks.append(result.check)
+    rec.success.append(sol.success)
+    rec.attempts.append(list(sol.extra.get("attempts", [])))
+    rec.plans.append(sol.X)
+    if "mode_search" in sol.extra:
+        rec.mode_searches.append({"cycle": cycle, **sol.extra["mode_search"]})
+
+
+def _cycle_line(cycle: int, t: float, result, solve_s: float, dist: float, yaw_err: float, rec: WalkRecord,
+                extra: str = "") -> str:
+    sol = result.solution
+    tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
+        if "shift_iterations" in sol.extra else ""
+    if "mode_search" in sol.extra:
+        tail += "  " + mode_search_text(sol.extra["mode_search"])
+    if not sol.success:
+        tail += "  attempts: " + ", ".join(rec.attempts[-1])
+    return (f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {solve_s:6.2f} s  it {sol.iterations:4d}  "
+            f"{sol.status[:24]:24s} distance to goal {dist:.3f} m  yaw error {yaw_err:.3f} rad{extra}{tail}")
+
+
+def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, first_cycle: int, rec: WalkRecord,
+                     monitor: GoalMonitor, progress, walk_log, t0_ns: int, save_cycles: Path | None = None,
+                     clock=None):
+    """The walk whose robot waits for each plan: (the last state, its time, None)."""
+    problem, planner, settings = core.problem, core.planner, core.settings
+    robot = WalkRobot(problem, chi)
+    advance = settings.walk.advance_knots
+    for cycle in range(first_cycle, settings.walk.max_cycles):
+        if save_cycles is not None:
+            save_cycle(save_cycles, cycle, t, chi, goal, core, monitor)
+        # the receding-horizon loop of the node (planning_core): the plan the robot follows from now,
+        # after a failed solve the last converged one from the knot it has reached while it lasts, or
+        # with none the standing reference, which the robot holds
+        result = core.advance(chi, goal, t0_ns + int(round(t * 1e9)))
+        holding = result.info["mode"] == "standing"
+        if walk_log is not None:
+            walk_log.cycle(chi, result.plan, holding=holding)
+        _record(rec, cycle, result)
+        chi = robot.chi if holding else robot.follow(result.U, advance)
+        t += advance * problem.dt
+        dist, yaw_err = planner.goal_errors(chi, goal)
+        rec.t.append(t)
+        rec.states.append(chi)
+        rec.distance.append(dist)
+        progress(_cycle_line(cycle, t, result, result.solution.solve_time_s, dist, yaw_err, rec))
+        if core.failures >= settings.node.max_consecutive_failures:
+            progress(f"giving up: {core.failures} failed cycles in a row")
+            break
+        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
+            break
+    return chi, t, None
+
+
+def executed_state(problem: DCCProblem, robot: PlanFollower) -> np.ndarray:
+    """The planner state of what the robot does now: its own configuration and velocities (contact
+    points, CoM and momentum from its kinematics, eqs. 44-46), the forces its plan commands."""
+    r = robot.kinematic
+    v_B, omega, s_dot = robot.velocities
+    return state_from_configuration(problem, r.p_B, r.rho, r.s, np.concatenate([v_B, omega, s_dot]),
+                                    robot.forces())
+
+
+def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, first_cycle: int, rec: WalkRecord,
+                      monitor: GoalMonitor, progress, walk_log, t0_ns: int, save_cycles: Path | None = None,
+                      clock=time.perf_counter):
+    """The walk whose robot does not wait (core.real_time): each cycle plans from the robot's state
+    estimated as the node estimates it (PlanningCore.cycle); while it solves, the robot follows the
+    plan it has; the new plan is taken up at its knot of then. (The last executed state, its time,
+    the RealTimeRecord.)"""
+    problem, planner, settings = core.problem, core.planner, core.settings
+    ns = settings.node
+    X = problem.X
+    robot = PlanFollower(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), X.get_np(chi, "s"), problem.dt)
+    timing = RealTimeRecord()
+    for cycle in range(first_cycle, settings.walk.max_cycles):
+        stamp_ns = t0_ns + int(round(t * 1e9))
+        joints, base = robot.samples(stamp_ns, ns.world_frame, ns.base_frame)
+        began = clock()
+        result = core.cycle(joints, base, goal, stamp_ns)
+        wall = clock() - began
+        knots = knots_spanned(wall, problem.dt, settings.walk.advance_knots)
+        if walk_log is not None:
+            walk_log.state(joints, base)
+        _record(rec, cycle, result, wall)
+        # the robot goes on with the plan it has while this one is computed, knot by knot
+        for _ in range(knots):
+            held = robot.advance(1)
+            if robot.plan is not None:
+                timing.without_plan_s += held * problem.dt
+            rec.t.append(robot.t)
+            rec.states.append(executed_state(problem, robot) if robot.plan is not None else rec.states[-1])
+        t = robot.t
+        # ... then takes this one up at its knot of now (the standing reference: it holds still). A
+        # robot that held still without a plan is still in the state this one was planned from: it
+        # takes it up from its first knot
+        robot.take_up(None if result.info["mode"] == "standing" else result.plan,
+                      t - knots * problem.dt if robot.plan is not None else t)
+        timing.add(wall, knots * problem.dt, t)
+        if walk_log is not None:
+            walk_log.plan(result.plan, t0_ns + int(round(t * 1e9)))
+        chi = executed_state(problem, robot) if robot.plan is not None else rec.states[-1]
+        dist, yaw_err = planner.goal_errors(chi, goal)
+        rec.distance.append(dist)
+        progress(_cycle_line(cycle, t, result, wall, dist, yaw_err, rec,
+                             f"  plan taken up {knots * problem.dt:.1f} s old"))
+        if core.failures >= settings.node.max_consecutive_failures:
+            progress(f"giving up: {core.failures} failed cycles in a row")
+            break
+        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
+            break
+    return chi, t, timing
 
 
 def save_cycle(folder: Path, cycle: int, t: float, chi: np.ndarray, goal: Goal, core: PlanningCore,
@@ -383,8 +490,10 @@ def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet:
 
     colors = {"left": "tab:blue", "right": "tab:red"}
     order = [0, 1, 3, 2, 0]
-    fig = plt.figure(figsize=(12, 8))
-    ax = fig.add_subplot(1, 2, 1)
+    # the path from above across the whole width (a walk is longer than it is wide), forces and heights below
+    fig = plt.figure(figsize=(12, 8.5))
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.1, 1.0])
+    ax = fig.add_subplot(grid[0, :])
     for foot, idx in feet.items():
         corners = [idx[i] for i in order]
         ax.fill(P[0, 0, corners], P[0, 1, corners], color=colors[foot], alpha=0.15, label=f"{foot} start")
@@ -400,17 +509,17 @@ def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet:
     handles, labels = ax.get_legend_handles_labels()
     uniq = dict(zip(labels, handles))
     ax.legend(uniq.values(), uniq.keys(), fontsize=8)
-    ax.set_aspect("equal")
+    ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{summary['robot']}, {summary['complementarity']}: from above")
     ax.grid(alpha=0.3)
-    ax2 = fig.add_subplot(2, 2, 2)
+    ax2 = fig.add_subplot(grid[1, 0])
     for foot, idx in feet.items():
         ax2.plot(t, F[:, 2, idx].sum(axis=1), color=colors[foot], label=f"{foot} foot")
     ax2.axhline(weight, color="k", ls=":", lw=1, label="m|g|")
-    ax2.set(ylabel="normal force [N]", title="contact forces per foot")
+    ax2.set(xlabel="time [s]", ylabel="normal force [N]", title="contact forces per foot")
     ax2.legend(fontsize=8)
     ax2.grid(alpha=0.3)
-    ax3 = fig.add_subplot(2, 2, 4, sharex=ax2)
+    ax3 = fig.add_subplot(grid[1, 1], sharex=ax2)
     for foot, idx in feet.items():
         ax3.plot(t, 100 * P[:, 2, idx].max(axis=1), color=colors[foot], label=f"{foot} foot (highest point)")
     ax3.set(xlabel="time [s]", ylabel="height [cm]", title="feet heights")

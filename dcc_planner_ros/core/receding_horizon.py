@@ -45,7 +45,7 @@ def yaw_of(R: np.ndarray) -> float:
 
 
 CHECK_SUBSTEPS = 8      # samples per interval of the between-knots check (RecedingHorizonPlanner.between_knots)
-# what a plan may have at most, at and between knots (the walk issue's limits)
+# what a plan may have at most, at and between knots (the walk's physics checks)
 MAX_LOADED_SLIP_SPEED = 0.01   # a loaded contact point's planar speed [m/s]
 MAX_CONTACT_PRODUCT = 0.02     # h n^T f [N m]: 2 N at 1 cm
 MAX_COM_ERROR = 1e-4           # the CoM state off the joints' CoM (numeric Pinocchio) [m]

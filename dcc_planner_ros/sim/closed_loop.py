@@ -30,7 +30,9 @@ import numpy as np
 from ..core.contact_state import feet_down, load_threshold
 from ..core.goal_monitor import GoalMonitor
 from ..core.plan_data import BaseSample, JointSample
+from ..core.plan_output import plan_data, standing_states
 from ..core.planning_core import PlanningCore
+from ..core.real_time import RealTimeRecord, knots_spanned
 from ..core.receding_horizon import Goal, mode_search_text
 from ..core.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
@@ -74,6 +76,7 @@ class SimResult:
     reached: bool = False
     standing_height: float = 1.0     # the base's height standing [m]
     steps_per_knot: int = 1          # control steps in one of the plan's intervals
+    timing: RealTimeRecord | None = None    # with real_time: each plan's take-up (core.real_time)
 
 
 class SimulatedRobot:
@@ -128,12 +131,13 @@ class SimulatedRobot:
                 ref.foot_velocity[foot] = np.array([0.0, 0.0, -LATE_TOUCHDOWN_SPEED, 0.0, 0.0, 0.0])
         return ref
 
-    def track(self, plan, duration: float) -> None:
-        """`duration` seconds of simulated time tracking `plan` from its stamp (now)."""
+    def track(self, plan, duration: float, offset: float = 0.0) -> None:
+        """`duration` seconds of simulated time tracking `plan` from `offset` seconds after its stamp
+        (0: the plan starts now; past its horizon its last knot is held)."""
         sim, wbc, feet = self.sim, self.wbc, self.wbc.feet_index
         F = sim.sole_contact_forces()       # the ground's forces now; each step's are read after it
         for j in range(int(round(duration / self.h))):
-            ref = self.reference.at(plan, j * self.h)
+            ref = self.reference.at(plan, offset + j * self.h)
             planned = {f: float(ref.forces[2, idx].sum()) for f, idx in feet.items()}   # the plan's, as tracked
             ref = self.touch_down(ref, F)
             qs, vs = sim.state()
@@ -161,12 +165,17 @@ class SimulatedRobot:
 
 
 def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log=None,
-            log_every: int = 10, core: PlanningCore | None = None) -> tuple[SimResult, PlanningCore, PhysicsModel]:
+            log_every: int = 10, core: PlanningCore | None = None, real_time: bool = False,
+            clock=time.perf_counter) -> tuple[SimResult, PlanningCore, PhysicsModel]:
     """The closed loop from standing towards `goal`, at most `max_cycles` planning cycles.
 
     `log`, if given, has ``goal(goal, stamp_ns)``, ``cycle(chi, plan, holding)`` and
     ``physics(stamp_ns, q, v, tau, sole_forces)`` (q, v Pinocchio's, sole_forces the ground's force
-    on each sole box, world). `core` is a planning core of `settings` to reuse."""
+    on each sole box, world). `core` is a planning core of `settings` to reuse.
+
+    With `real_time` the simulation does not wait for a plan (core.real_time): while a cycle
+    solves, for its wall time (`clock`), the controller tracks the plan it has (before the first,
+    the standing posture), and the new plan is taken up at its knot of then."""
     core = core or PlanningCore(settings)
     P, planner = core.problem, core.planner
     robot = P.robot
@@ -177,16 +186,33 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
     monitor = GoalMonitor(settings.walk)
     if log is not None:
         log.goal(goal, t0_ns)
+    followed, followed_t0 = None, 0.0      # real time: the plan the controller tracks, its stamp's time
+    result.timing = RealTimeRecord() if real_time else None
     for cycle in range(max_cycles):
         stamp_ns = t0_ns + int(round(body.t * 1e9))
+        t0 = clock()
         chi = core.state(*body.samples(stamp_ns), stamp_ns)
-        t0 = time.perf_counter()
         r = core.advance(chi, goal, stamp_ns)
-        solve_wall = time.perf_counter() - t0
+        solve_wall = clock() - t0
         if log is not None:
             log.cycle(chi, r.plan, holding=r.info["mode"] == "standing")
         dist, yaw = planner.goal_errors(chi, goal)
-        body.track(r.plan, advance * P.dt)
+        if real_time:
+            # the controller goes on with the plan it has while this one is computed, then takes it up
+            knots = knots_spanned(solve_wall, P.dt, advance)
+            start = body.t
+            if followed is None:     # before the first plan: the standing posture, held
+                body.track(plan_data(P, *standing_states(P, chi), stamp_ns, core.frame), knots * P.dt)
+                # the robot held still in the state the first plan was planned from: from its first knot
+                followed, followed_t0 = r.plan, body.t
+            else:
+                horizon = followed_t0 + P.N * P.dt
+                result.timing.without_plan_s += max(0.0, start + knots * P.dt - max(horizon, start))
+                body.track(followed, knots * P.dt, offset=start - followed_t0)
+                followed, followed_t0 = r.plan, start
+            result.timing.add(solve_wall, knots * P.dt, body.t)
+        else:
+            body.track(r.plan, advance * P.dt)
         rec = result.records[-1]
         info = {"cycle": cycle, "t": round(body.t, 3), "status": r.solution.status, "mode": r.info["mode"],
                 "success": bool(r.info["success"]), "iterations": int(r.solution.iterations),
@@ -209,5 +235,7 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
         down = feet_down(P.points(chi), P.X.get_np(chi, "f"), P.feet_index, load_threshold(robot.mass))
         if monitor.update(dist, yaw, down):
             result.reached = True
+            if result.timing is not None:
+                result.timing.wall_time_to_goal_s = body.t
             break
     return result, core, body.sim

@@ -1,0 +1,208 @@
+"""docs/results.md from the benchmark suite (``dcc-planner bench --markdown FILE``).
+
+Each suite the bench ran becomes one section of the file: the command that reproduces it, the
+commit it was measured at, the machine, and one table whose columns are `COLUMNS[suite]`. A
+section of a suite that was not run is kept as it was, so the long suites (the scenarios, the
+physics walks) are measured apart from the short ones and still land in one file.
+"""
+
+from __future__ import annotations
+
+import datetime
+import re
+import shlex
+import subprocess
+from pathlib import Path
+
+SUITES = ("scenarios", "physics", "planner", "solvers", "model")
+TITLES = {
+    "scenarios": "Closed-loop walks (kinematic robot, lockstep)",
+    "physics": "Physics walks (MuJoCo, the plan tracked by the inverse-dynamics controller)",
+    "planner": "Planner cycles from standing, per derivative strategy",
+    "solvers": "Solvers from one warm-start point",
+    "model": "Model evaluation (CoM, CMM, feet and their Jacobians)",
+}
+PREFIX = {"scenario": "scenarios", "physics": "physics", "planner": "planner", "solver": "solvers"}
+
+
+def _f(fmt: str, value) -> str:
+    return "" if value is None else format(value, fmt)
+
+
+def _name(c: dict) -> str:
+    return c["name"].split(": ", 1)[1] if ": " in c["name"] else c["name"]
+
+
+# (header, the cell of one case) per suite; a case that could not run fills its first cells with its error
+COLUMNS = {
+    "scenarios": [
+        ("scenario", _name),
+        ("goal (x, y, yaw)", lambda c: "({:g}, {:g}, {:g})".format(*c["goal"])),
+        ("normal/planar", lambda c: f"{c['complementarity']}/{c['planar']}"),
+        ("reached", lambda c: "yes" if c["reached"] else "no"),
+        ("goal error [m]", lambda c: _f(".3f", c["final_goal_error_m"])),
+        ("yaw error [rad]", lambda c: _f(".3f", c["final_yaw_error_rad"])),
+        ("touchdowns", lambda c: f"{c['touchdowns']}{' alternating' if c['alternating'] else ''}"),
+        ("failed solves", lambda c: str(c["failed_solves"])),
+        ("robot time [s]", lambda c: _f(".1f", c["sim_time_s"])),
+        ("solve median [s]", lambda c: _f(".2f", c["warm_cycle_s"]["median"])),
+        ("iterations", lambda c: _f(".0f", c["iterations_median"])),
+        ("complementarity", lambda c: _f(".1e", c["max_complementarity_residual"])),
+        ("loaded slip [m/s]", lambda c: _f(".1e", c["max_loaded_slip_speed_m_s"])),
+        ("h n^T f [N m]", lambda c: _f(".1e", c["max_contact_product_N_m"])),
+        ("CoM vs joints [m]", lambda c: _f(".1e", c["max_com_consistency_error"])),
+    ],
+    "physics": [
+        ("walk", _name),
+        ("goal (x, y, yaw)", lambda c: "({:g}, {:g}, {:g})".format(*c["goal"])),
+        ("reached", lambda c: "yes" if c["reached"] else "no"),
+        ("goal error [m]", lambda c: _f(".3f", c["final_goal_error_m"])),
+        ("fell", lambda c: "no" if not c["fell"] else f"at {c['fall_time_s']:.2f} s"),
+        ("stance slip [mm]", lambda c: _f(".1f", 1e3 * c["stance_slip_max_m"])),
+        ("normal force RMS, left/right [% weight]",
+         lambda c: f"{100 * c['normal_force_rms_of_weight']['left']:.1f}/"
+                   f"{100 * c['normal_force_rms_of_weight']['right']:.1f}"),
+        ("simulated touchdowns", lambda c: str(c["touchdowns"])),
+        ("failed solves", lambda c: f"{c['failed_solves']}/{c['cycles']}"),
+        ("solve median [s]", lambda c: _f(".2f", c["solve_time_s_median"])),
+        ("robot time [s]", lambda c: _f(".1f", c["sim_time_s"])),
+    ],
+    "planner": [
+        ("robot", lambda c: c["robot"]),
+        ("case", _name),
+        ("knots x dt", lambda c: f"{c['knots']} x {c['dt']:g} s"),
+        ("start-up [s]", lambda c: _f(".1f", c["startup_s"])),
+        ("first plan [s]", lambda c: _f(".1f", c["first_plan_s"])),
+        ("first plan from", lambda c: "a shipped plan" if c["first_plan_attempts"]
+         and c["first_plan_attempts"][0].startswith("library") else "cold start"),
+        ("warm median [s]", lambda c: _f(".2f", c["warm_cycle_s"]["median"])),
+        ("warm p95 [s]", lambda c: _f(".2f", c["warm_cycle_s"]["p95"])),
+        ("iterations", lambda c: _f(".0f", c["iterations_median"])),
+        ("real-time factor", lambda c: _f(".1f", c["real_time_factor"])),
+        ("ms/iteration", lambda c: _f(".0f", c["time_per_iteration_ms"])),
+        ("failed", lambda c: f"{c['failed_solves']}/{c['cycles']}"),
+    ],
+    "solvers": [
+        ("robot", lambda c: c["robot"]),
+        ("solver", _name),
+        ("median [s]", lambda c: _f(".3f", c["warm_cycle_s"]["median"])),
+        ("iterations", lambda c: str(c["iterations_median"])),
+        ("real-time factor", lambda c: _f(".2f", c["real_time_factor"])),
+        ("violation", lambda c: _f(".1e", c["constraint_violation"])),
+        ("cost (converged)", lambda c: f"{c['cost']:.1f} ({c['reference_cost']:.1f})"),
+        ("first control off by", lambda c: _f(".2f", c["first_control_difference"])),
+        ("status", lambda c: str(c["status"])),
+    ],
+    "model": [
+        ("robot", lambda c: c["robot"]),
+        ("case", _name),
+        ("time per evaluation [us]", lambda c: _f(".2f", c["time_per_eval_us"])),
+        ("instructions", lambda c: str(c.get("instructions") or "")),
+        ("x of compiled", lambda c: _f(".2f", c["ratio_to_compiled"])),
+    ],
+}
+
+
+def suite_of(case: dict) -> str:
+    """The suite a case of ``run_bench`` belongs to, by its name's prefix (model cases have none)."""
+    prefix = case["name"].split(":", 1)[0]
+    return PREFIX.get(prefix, "model")
+
+
+def row(suite: str, case: dict) -> list[str]:
+    """One table row; a case that could not run says why in its last cells."""
+    cells = []
+    for header, cell in COLUMNS[suite]:
+        try:
+            cells.append(cell(case))
+        except (KeyError, TypeError):
+            cells.append("")
+    if "error" in case:
+        cells[-1] = f"error: {case['error']}"
+    return [c.replace("|", "\\|") for c in cells]
+
+
+def commit() -> str:
+    """The commit the bench ran at, with '+changes' when the work tree differs from it."""
+    here = Path(__file__).resolve().parent
+    try:
+        sha = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=here, capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return sha + (" +changes" if dirty else "")
+
+
+def section(suite: str, cases: list[dict], command: str, machine: dict, at: str, revision: str) -> str:
+    """One suite's section: heading, how to reproduce it, and its table."""
+    heads = [h for h, _ in COLUMNS[suite]]
+    lines = [f"<!-- suite: {suite} -->", f"## {TITLES[suite]}", "",
+             f"- command: `{command}`",
+             f"- commit: `{revision}`, measured {at}",
+             f"- machine: {machine['cores']} cores, {machine['cpu']}; Python {machine['python']}, "
+             f"CasADi {machine['casadi']}, Pinocchio {machine['pinocchio']}", "",
+             "| " + " | ".join(heads) + " |",
+             "|" + "|".join("---" for _ in heads) + "|"]
+    lines += ["| " + " | ".join(row(suite, c)) + " |" for c in cases]
+    return "\n".join(lines) + "\n"
+
+
+HEADER = """# Results
+
+Written by `dcc-planner bench --markdown docs/results.md`; each section is replaced when its suite
+runs again and names the command that reproduces it. Times are wall-clock medians on the machine
+named (2 cores are shared with other work, so times vary by tens of percent from run to run; the
+ratios and the physics do not). What each column means is in docs/design.md, section "Figures".
+"""
+
+
+def sections(text: str) -> dict[str, str]:
+    """The suite sections of an existing results file, by suite."""
+    found = {}
+    parts = re.split(r"(?m)^(?=<!-- suite: )", text)
+    for part in parts:
+        m = re.match(r"<!-- suite: (\w+) -->", part)
+        if m:
+            found[m.group(1)] = part.rstrip() + "\n"
+    return found
+
+
+def tables(text: str) -> dict[str, tuple[list[str], list[list[str]]]]:
+    """Each section's table as (header, rows of cells); what the results test reads back."""
+    out = {}
+    for suite, part in sections(text).items():
+        rows = [ln for ln in part.splitlines() if ln.startswith("|")]
+        split = [[c.strip() for c in re.split(r"(?<!\\)\|", ln)[1:-1]] for ln in rows]
+        out[suite] = (split[0], split[2:]) if len(split) >= 2 else ([], [])
+    return out
+
+
+def write(path: Path, result: dict, argv: list[str]) -> list[str]:
+    """Replace the sections of the suites in `result` in the file at `path`; returns the suites written."""
+    path = Path(path)
+    old = sections(path.read_text()) if path.exists() else {}
+    by_suite: dict[str, list[dict]] = {}
+    for case in result["cases"]:
+        by_suite.setdefault(suite_of(case), []).append(case)
+    at = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    revision = commit()
+    for suite, cases in by_suite.items():
+        suite_args = _command_for(argv, suite)
+        old[suite] = section(suite, cases, suite_args, result["machine"], at, revision)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(HEADER + "".join("\n" + old[s] for s in SUITES if s in old))
+    return list(by_suite)
+
+
+def _command_for(argv: list[str], suite: str) -> str:
+    """The bench command line, narrowed to `suite`, without the options that only name outputs."""
+    kept, i = [], 0
+    while i < len(argv):
+        if argv[i] in ("--json", "--out", "--markdown", "--suite"):
+            i += 2
+            continue
+        kept.append(argv[i])
+        i += 1
+    return " ".join(shlex.quote(a) for a in ["dcc-planner", "bench", "--suite", suite, *kept])
