@@ -9,7 +9,7 @@
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.
-dcc_planner:
+/**:
   ros__parameters:
     robot:
       # robot name, used in logs and summaries

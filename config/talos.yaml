@@ -7,7 +7,7 @@
 # side step pays (TALOS's pendulum time is 1.4 times iCub's), and a 60 s cycle budget, within which
 # a cycle that finds the next step converges (docs/design.md, "TALOS to the side", "The cycle's
 # budget"). Units are SI.
-dcc_planner:
+/**:
   ros__parameters:
     robot:
       # robot name, used in logs and summaries

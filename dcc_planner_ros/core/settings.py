@@ -635,7 +635,8 @@ def load_robot_settings(robot: str = "icub", params: str | Path | None = None) -
 def to_commented_params_yaml(settings: Settings, header: str = "") -> str:
     """A params file of these settings, each parameter with its meaning and unit as a comment."""
     lines = [f"# {h}" if h else "#" for h in header.splitlines()]
-    lines += [f"{NODE_NAME}:", "  ros__parameters:"]
+    # '/**': every node reads it, renamed or namespaced (a file keyed by the node's name is read too)
+    lines += ["/**:", "  ros__parameters:"]
     group = None
     for key, value in flatten(settings):
         g, leaf = key.split(".", 1)
