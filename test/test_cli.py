@@ -51,3 +51,25 @@ def test_a_case_text_that_is_a_whole_name_selects_that_case_alone():
     assert selected(SCENARIOS, ["icub to the", "talos to the side"]) == ["icub to the left", "icub to the right",
                                                                       "talos to the side"]
     assert selected(SCENARIOS, None) == list(SCENARIOS)
+
+
+def test_the_readme_synopses_are_the_parsers():
+    """README's command-line block names every option of each subcommand, and no option it lacks."""
+    import re
+    from pathlib import Path
+
+    from dcc_planner_ros.apps.cli import build_parser
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("## The command line", 1)[1].split("```", 2)[1]
+    synopses = {ln.split()[1]: ln for ln in block.splitlines() if ln.startswith("dcc-planner ")}
+    parser = build_parser()
+    subs = next(a for a in parser._subparsers._group_actions).choices
+    ros = {"node", "mock-robot"}
+    assert set(synopses) == set(subs) | ros
+    for name, sub in subs.items():
+        if name not in synopses:
+            continue
+        options = {o for a in sub._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
+        named = set(re.findall(r"--[a-z][a-z-]*", synopses[name])) - {"--ros-args"}
+        assert named == options, (name, named ^ options)

@@ -1,13 +1,11 @@
 """docs/results.md is the bench's: its tables have the columns the bench writes, and each section
 names a bench command that the command line accepts for that suite, the commit and the machine."""
 
+import json
 import shlex
 from pathlib import Path
 
-import pytest
-
 from dcc_planner_ros.apps import results_markdown as rm
-from dcc_planner_ros.apps.bench import model_cases
 from dcc_planner_ros.apps.cli import build_parser
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results.md"
@@ -39,25 +37,33 @@ def test_each_section_names_its_command_commit_and_machine():
         assert any(ln.startswith("- machine: ") and "cores" in ln for ln in part.splitlines())
 
 
-def test_a_bench_run_writes_its_section_and_keeps_the_others(tmp_path):
-    """The model suite measured for real, written beside an existing file's sections, and read back."""
-    path = tmp_path / "results.md"
+def test_the_tables_are_the_bench_cases_they_name(tmp_path):
+    """Each table is made, row for row, from the cases the bench wrote beside it (docs/results.json);
+    rendering them again gives the file, and writing one suite again keeps the others."""
+    raw = json.loads(RESULTS.with_suffix(".json").read_text())
+    assert rm.render(raw) == RESULTS.read_text()
+    found = rm.tables(RESULTS.read_text())
+    assert set(found) == set(raw)
+    for suite, (header, rows) in found.items():
+        assert rows == [rm.row(suite, c) for c in raw[suite]["cases"]], suite
+        assert all(rm.suite_of(c) == suite for c in raw[suite]["cases"])
+    # one suite measured again (its own cases, as a bench run returns them) replaces only its section
+    suite = next(iter(raw))
+    path = tmp_path / "docs" / "results.md"
+    path.parent.mkdir()
     path.write_text(RESULTS.read_text())
-    before = rm.sections(path.read_text())
-    cases = model_cases("icub", batch=5, repeats=1)
-    result = {"machine": {"cores": 2, "cpu": "test", "python": "3", "casadi": "x", "pinocchio": "y"},
-              "cases": cases}
-    assert rm.write(path, result, ["--suite", "model", "--markdown", "docs/results.md"]) == ["model"]
+    path.with_suffix(".json").write_text(RESULTS.with_suffix(".json").read_text())
+    result = {"machine": raw[suite]["machine"], "commit": "0123456789", "cases": raw[suite]["cases"]}
+    assert rm.write(path, result, ["--suite", suite, "--markdown", str(path)]) == [suite]
     after = rm.sections(path.read_text())
-    for suite in before:
-        if suite != "model":
-            assert after[suite] == before[suite]
-    header, rows = rm.tables(path.read_text())["model"]
-    assert header == [h for h, _ in rm.COLUMNS["model"]]
-    assert [r[1] for r in rows] == [c["name"].split(": ", 1)[1] for c in cases]
-    for r, c in zip(rows, cases):
-        assert float(r[2]) == pytest.approx(c["time_per_eval_us"], rel=0.01, abs=0.01)
-        assert float(r[4]) == pytest.approx(c["ratio_to_compiled"], abs=0.01)
-    compiled = [r for r in rows if r[1].endswith("compiled C")]
-    assert compiled and all(float(r[4]) == 1.0 for r in compiled)   # the unit of the ratios
-    assert "command: `dcc-planner bench --suite model`" in after["model"]
+    for other, part in rm.sections(RESULTS.read_text()).items():
+        assert (after[other] == part) == (other != suite)
+    assert f"command: `dcc-planner bench --suite {suite}`" in after[suite]
+    assert rm.tables(path.read_text())[suite] == found[suite]
+
+
+def test_the_readme_table_is_the_results_files():
+    """README's results at a glance are docs/results.md's scenarios, as the bench writes them."""
+    readme = (RESULTS.parents[1] / "README.md").read_text()
+    block = readme[readme.index(rm.GLANCE):readme.index(rm.GLANCE_END) + len(rm.GLANCE_END)]
+    assert block == rm.glance(RESULTS.read_text())

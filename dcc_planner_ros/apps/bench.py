@@ -305,8 +305,9 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
 
 def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5, only: list | None = None,
               out_dir=None) -> dict:
-    """All requested suites, one JSON document."""
-    out = {"machine": machine(), "cases": []}
+    """All requested suites, one JSON document, with the commit the code was at when they started."""
+    from .results_markdown import commit
+    out = {"machine": machine(), "commit": commit(), "cases": []}
     for robot in robots:
         if "model" in suites:
             out["cases"] += model_cases(robot, progress=progress)

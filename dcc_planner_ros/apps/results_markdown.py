@@ -9,6 +9,7 @@ physics walks) are measured apart from the short ones and still land in one file
 from __future__ import annotations
 
 import datetime
+import json
 import re
 import shlex
 import subprocess
@@ -180,20 +181,56 @@ def tables(text: str) -> dict[str, tuple[list[str], list[list[str]]]]:
 
 
 def write(path: Path, result: dict, argv: list[str]) -> list[str]:
-    """Replace the sections of the suites in `result` in the file at `path`; returns the suites written."""
+    """Replace the sections of the suites in `result` in the file at `path`, and their cases in the
+    JSON file beside it (``results.json``: what each table was made from); returns the suites written."""
     path = Path(path)
-    old = sections(path.read_text()) if path.exists() else {}
+    raw_path = path.with_suffix(".json")
+    raw = json.loads(raw_path.read_text()) if raw_path.exists() else {}
     by_suite: dict[str, list[dict]] = {}
     for case in result["cases"]:
         by_suite.setdefault(suite_of(case), []).append(case)
     at = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    revision = commit()
+    revision = result.get("commit") or commit()
     for suite, cases in by_suite.items():
-        suite_args = _command_for(argv, suite)
-        old[suite] = section(suite, cases, suite_args, result["machine"], at, revision)
+        raw[suite] = {"command": _command_for(argv, suite), "commit": revision, "at": at,
+                      "machine": result["machine"], "cases": cases}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(HEADER + "".join("\n" + old[s] for s in SUITES if s in old))
+    raw_path.write_text(json.dumps({s: raw[s] for s in SUITES if s in raw}, indent=1, default=float) + "\n")
+    path.write_text(render(raw))
+    readme = path.resolve().parent.parent / "README.md"
+    if "scenarios" in by_suite and readme.exists() and GLANCE in readme.read_text():
+        readme.write_text(with_glance(readme.read_text(), path.read_text()))
     return list(by_suite)
+
+
+def render(raw: dict) -> str:
+    """The results file from results.json's suites."""
+    return HEADER + "".join("\n" + section(s, raw[s]["cases"], raw[s]["command"], raw[s]["machine"], raw[s]["at"],
+                                            raw[s]["commit"]) for s in SUITES if s in raw)
+
+
+GLANCE, GLANCE_END = "<!-- results-at-a-glance -->", "<!-- /results-at-a-glance -->"
+GLANCE_COLUMNS = ["scenario", "reached", "goal error [m]", "touchdowns", "failed solves", "loaded slip [m/s]",
+                  "h n^T f [N m]"]
+
+
+def glance(results_text: str) -> str:
+    """The README's results table: the scenarios section's walks, a few of its columns, its provenance."""
+    part = sections(results_text)["scenarios"]
+    header, rows = tables(results_text)["scenarios"]
+    keep = [header.index(c) for c in GLANCE_COLUMNS]
+    prov = [ln for ln in part.splitlines() if ln.startswith("- ")]
+    lines = [GLANCE, "Walks from standing with the shipped configs (kinematic robot, lockstep):", "", *prov, "",
+             "| " + " | ".join(GLANCE_COLUMNS) + " |", "|" + "|".join("---" for _ in keep) + "|"]
+    lines += ["| " + " | ".join(r[i] for i in keep) + " |" for r in rows]
+    return "\n".join(lines + [GLANCE_END])
+
+
+def with_glance(readme: str, results_text: str) -> str:
+    """The README with its results-at-a-glance block rewritten from the results file."""
+    start = readme.index(GLANCE)
+    end = readme.index(GLANCE_END) + len(GLANCE_END) if GLANCE_END in readme else start + len(GLANCE)
+    return readme[:start] + glance(results_text) + readme[end:]
 
 
 def _command_for(argv: list[str], suite: str) -> str:
