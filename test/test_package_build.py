@@ -81,6 +81,16 @@ def test_colcon_build_installs_planner_node(tmp_path):
     # ros2 launch dcc_planner_ros dcc_planner.launch.xml, and the RViz view beside it
     check_launch_file(share / "launch" / "dcc_planner.launch.xml", install)
     assert (share / "rviz" / "dcc_planner.rviz").read_text() == (ROOT / "rviz" / "dcc_planner.rviz").read_text()
+    # what the README tells a workspace's user to run is where it says
+    readme = (ROOT / "README.md").read_text()
+    named = re.findall(r"install/dcc_planner_ros/([\w/.-]+)", readme)
+    assert named, "the README names no installed file"
+    for rel in named:
+        assert (install / rel).is_file(), rel
+    for exe in re.findall(r"ros2 run dcc_planner_ros (\w+)", readme):
+        assert os.access(install / "lib" / "dcc_planner_ros" / exe, os.X_OK), exe
+    for launch in re.findall(r"ros2 launch dcc_planner_ros ([\w.]+)", readme):
+        assert (share / "launch" / launch).is_file(), launch
 
 
 RVIZ_TYPES = {"rviz_default_plugins/MarkerArray": "visualization_msgs/msg/MarkerArray",

@@ -123,13 +123,19 @@ def row(suite: str, case: dict) -> list[str]:
     return [c.replace("|", "\\|") for c in cells]
 
 
+CODE = ("dcc_planner_ros", "msg_conversion", "config", "setup.py", "requirements.txt")
+
+
 def commit() -> str:
-    """The commit the bench ran at, with '+changes' when the work tree differs from it."""
+    """The commit the bench ran at, with '+changes' when the code or config in the work tree (not its
+    docs or tests, which do not change a figure) differs from it."""
     here = Path(__file__).resolve().parent
     try:
         sha = subprocess.run(["git", "rev-parse", "--short=10", "HEAD"], cwd=here, capture_output=True,
                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE], cwd=top,
                                capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
