@@ -72,6 +72,7 @@ COLUMNS = {
         ("robot", lambda c: c["robot"]),
         ("case", _name),
         ("knots x dt", lambda c: f"{c['knots']} x {c['dt']:g} s"),
+        ("variables / constraints", lambda c: f"{c['variables']} / {c['constraints']}"),
         ("start-up [s]", lambda c: _f(".1f", c["startup_s"])),
         ("first plan [s]", lambda c: _f(".1f", c["first_plan_s"])),
         ("first plan from", lambda c: "a shipped plan" if c["first_plan_attempts"]
