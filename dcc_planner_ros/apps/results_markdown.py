@@ -18,7 +18,7 @@ from pathlib import Path
 SUITES = ("scenarios", "physics", "planner", "solvers", "model")
 TITLES = {
     "scenarios": "Closed-loop walks (kinematic robot, lockstep)",
-    "physics": "Physics walks (MuJoCo, the plan tracked by the inverse-dynamics controller)",
+    "physics": "Physics walks (MuJoCo, the plan tracked by the whole-body QP controller)",
     "planner": "Planner cycles from standing, per derivative strategy",
     "solvers": "Solvers from one warm-start point",
     "model": "Model evaluation (CoM, CMM, feet and their Jacobians)",
