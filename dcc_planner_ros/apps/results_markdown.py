@@ -160,9 +160,11 @@ def section(suite: str, cases: list[dict], command: str, machine: dict, at: str,
 HEADER = """# Results
 
 Written by `dcc-planner bench --markdown docs/results.md`; each section is replaced when its suite
-runs again and names the command that reproduces it. Times are wall-clock medians on the machine
-named (2 cores are shared with other work, so times vary by tens of percent from run to run; the
-ratios and the physics do not). What each column means is in docs/design.md, section "Figures".
+runs again and names the command that reproduces it, and docs/results.json holds the cases each
+table was made from. Times are wall-clock medians on the machine named, whose 2 cores were shared
+with other work: they vary by tens of percent from run to run. A cycle's budget is CPU time, which
+sharing the cores also stretches, so a walk whose cycles come near it (the physics walks) can end
+differently from one run to the next. What each column means is in docs/design.md, "Figures".
 """
 
 
