@@ -377,12 +377,18 @@ def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, 
         rec.states.append(chi)
         rec.distance.append(dist)
         progress(_cycle_line(cycle, t, result, result.solution.solve_time_s, dist, yaw_err, rec))
-        if core.failures >= settings.node.max_consecutive_failures:
-            progress(f"giving up: {core.failures} failed cycles in a row")
-            break
-        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
+        if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
             break
     return chi, t, None
+
+
+def _walk_ends(core: PlanningCore, monitor: GoalMonitor, chi: np.ndarray, dist: float, yaw_err: float,
+               progress) -> bool:
+    """Whether the walk stops after this cycle: too many failed cycles in a row, or the goal reached."""
+    if core.failures >= core.settings.node.max_consecutive_failures:
+        progress(f"giving up: {core.failures} failed cycles in a row")
+        return True
+    return monitor.update(dist, yaw_err, both_feet_down(core.problem, chi))
 
 
 def executed_state(problem: DCCProblem, robot: PlanFollower) -> np.ndarray:
@@ -437,10 +443,7 @@ def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float,
         rec.distance.append(dist)
         progress(_cycle_line(cycle, t, result, wall, dist, yaw_err, rec,
                              f"  plan taken up {knots * problem.dt:.1f} s old"))
-        if core.failures >= settings.node.max_consecutive_failures:
-            progress(f"giving up: {core.failures} failed cycles in a row")
-            break
-        if monitor.update(dist, yaw_err, both_feet_down(problem, chi)):
+        if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
             break
     return chi, t, timing
 
