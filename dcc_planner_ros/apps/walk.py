@@ -342,8 +342,8 @@ def _record(rec: WalkRecord, cycle: int, result, wall_s: float | None = None) ->
 def _cycle_line(cycle: int, t: float, result, solve_s: float, dist: float, yaw_err: float, rec: WalkRecord,
                 extra: str = "") -> str:
     sol = result.solution
-    tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held)" \
-        if "shift_iterations" in sol.extra else ""
+    tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held, violation " \
+        f"{sol.extra.get('shift_violation', float('nan')):.2g})" if "shift_iterations" in sol.extra else ""
     if "mode_search" in sol.extra:
         tail += "  " + mode_search_text(sol.extra["mode_search"])
     if not sol.success:
