@@ -43,7 +43,7 @@ COLUMNS = {
         ("reached", lambda c: "yes" if c["reached"] else "no"),
         ("goal error [m]", lambda c: _f(".3f", c["final_goal_error_m"])),
         ("yaw error [rad]", lambda c: _f(".3f", c["final_yaw_error_rad"])),
-        ("touchdowns", lambda c: f"{c['touchdowns']}{' alternating' if c['alternating'] else ''}"),
+        ("touchdowns", lambda c: f"{c['touchdowns']}{' alternating' if c['touchdowns'] > 1 and c['alternating'] else ''}"),
         ("failed solves", lambda c: str(c["failed_solves"])),
         ("robot time [s]", lambda c: _f(".1f", c["sim_time_s"])),
         ("solve median [s]", lambda c: _f(".2f", c["warm_cycle_s"]["median"])),
