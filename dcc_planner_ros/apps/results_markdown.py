@@ -19,8 +19,8 @@ SUITES = ("scenarios", "physics", "planner", "solvers", "model")
 TITLES = {
     "scenarios": "Closed-loop walks (kinematic robot, lockstep)",
     "physics": "Physics walks (MuJoCo, the plan tracked by the whole-body QP controller)",
-    "planner": "Planner cycles from standing, per derivative strategy",
-    "solvers": "Solvers from one warm-start point",
+    "planner": "Planner cycles from standing, per derivative strategy (lockstep: the robot waits for each plan)",
+    "solvers": "Solvers from one warm-start point (one cycle, its wall time)",
     "model": "Model evaluation (CoM, CMM, feet and their Jacobians)",
 }
 PREFIX = {"scenario": "scenarios", "physics": "physics", "planner": "planner", "solver": "solvers"}
