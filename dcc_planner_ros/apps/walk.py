@@ -268,9 +268,12 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
         walk_log.goal(goal, t0_ns)
-    loop = _real_time_cycles if real_time else _lockstep_cycles
-    chi, t, timing = loop(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log, t0_ns,
-                          save_cycles=save_cycles, clock=clock)
+    if real_time:
+        chi, t, timing = _real_time_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
+                                           t0_ns, clock)
+    else:
+        chi, t, timing = _lockstep_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
+                                          t0_ns, save_cycles)
     reached = monitor.reached
     dist, yaw_err = planner.goal_errors(chi, goal)
     times = np.array(rec.solve_time_s)
@@ -353,8 +356,7 @@ def _cycle_line(cycle: int, t: float, result, solve_s: float, dist: float, yaw_e
 
 
 def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, first_cycle: int, rec: WalkRecord,
-                     monitor: GoalMonitor, progress, walk_log, t0_ns: int, save_cycles: Path | None = None,
-                     clock=None):
+                     monitor: GoalMonitor, progress, walk_log, t0_ns: int, save_cycles: Path | None = None):
     """The walk whose robot waits for each plan: (the last state, its time, None)."""
     problem, planner, settings = core.problem, core.planner, core.settings
     robot = WalkRobot(problem, chi)
@@ -401,8 +403,7 @@ def executed_state(problem: DCCProblem, robot: PlanFollower) -> np.ndarray:
 
 
 def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, first_cycle: int, rec: WalkRecord,
-                      monitor: GoalMonitor, progress, walk_log, t0_ns: int, save_cycles: Path | None = None,
-                      clock=time.perf_counter):
+                      monitor: GoalMonitor, progress, walk_log, t0_ns: int, clock=time.perf_counter):
     """The walk whose robot does not wait (core.real_time): each cycle plans from the robot's state
     estimated as the node estimates it (PlanningCore.cycle); while it solves, the robot follows the
     plan it has; the new plan is taken up at its knot of then. (The last executed state, its time,
