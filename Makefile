@@ -20,8 +20,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 run: $(STAMP)
 	$(VENV)/bin/dcc-planner demo --out $(RUN_OUT)
 
+# two test processes, one per core (pytest-xdist; a test file stays in one process, so its
+# module's fixtures are built once)
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q --timeout=900 --durations=12 -p no:cacheprovider test
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --timeout=900 --durations=12 -p no:cacheprovider test
 
 clean:
 	rm -rf $(VENV) build install log

@@ -40,6 +40,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
   <test_depend>python3-colcon-core</test_depend>

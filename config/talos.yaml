@@ -194,7 +194,7 @@
       cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
       # the normal variant whose cold plan starts the cold start of another configured variant (dcc | hyperbolic | classical)
       cold_start_normal: dcc
-      # a warm cycle: converged (Ipopt) or rti (solver.rti_steps SQP steps, then Ipopt if infeasible) (converged | rti)
+      # a warm cycle: converged (Ipopt), checked (Ipopt stopped at the first feasible iterate that passes the plan checks) or rti (solver.rti_steps SQP steps, then Ipopt if infeasible) (converged | checked | rti)
       mode: converged
       # SQP steps of a warm cycle in solver.mode rti (full steps)
       rti_steps: 5

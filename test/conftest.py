@@ -1,10 +1,27 @@
 """Shared fixtures: robots and their symbolic models are built once per session."""
 
+import itertools
 import os
+import random
 
 import pytest
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+@pytest.fixture(scope="session")
+def ros_domain():
+    """A callable giving a DDS domain of this test process's own for each call: pytest-xdist's workers
+    (``make test`` runs two) take disjoint ranges of 100-199, so two tests running at once never
+    share a domain, and one process never repeats one."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    index = int(worker[2:]) if worker[2:].isdigit() else 0
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    width = 100 // max(count, 1)
+    start = 100 + (index % max(count, 1)) * width
+    offset = random.randrange(width)
+    numbers = itertools.count()
+    return lambda: start + (offset + next(numbers)) % width
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,6 @@
 
 import json
 import os
-import random
 import subprocess
 import sys
 import time
@@ -17,10 +16,10 @@ from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
 
 
 @pytest.mark.parametrize("physics", [False, True], ids=["kinematic", "physics"])
-def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path, physics):
+def test_demo_runs_over_dds_and_another_process_receives_every_output(tmp_path, physics, ros_domain):
     """With --physics the mock robot is the MuJoCo robot, its controller tracking the plans it reads
     back from the node's messages: it stands on, carrying the planned forces."""
-    domain = random.randint(100, 200)
+    domain = ros_domain()
     env = {**os.environ, "ROS_DOMAIN_ID": "0", "OMP_NUM_THREADS": "1"}      # the demo's own, not the caller's
     out = tmp_path / "run"
     demo = subprocess.Popen([sys.executable, "-m", "dcc_planner_ros.apps.cli", "demo", "--max-cycles", "2",

@@ -5,6 +5,8 @@ non-zero force rates; held, the new tail breaks the dynamics there by dt u_f. Re
 old last knot, the shifted plan meets every constraint of the problem and the walk's own checks.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,29 @@ def test_a_solve_records_the_feasible_shift_it_started_from(swaying):
     warm = problem.solve(chi, refs, guess=sol, shift_knots=2, budget=True)
     assert warm.extra["shift_iterations"] > 0 and warm.extra["shift_held"] == 0
     assert np.array_equal(warm.extra["start"], w0)
+
+
+def test_a_checked_cycle_stops_at_a_feasible_iterate_that_passes_the_plan_checks(swaying, icub_settings):
+    """solver.mode checked: Ipopt stops at the first iterate that meets every row and bound and that the
+    walk's checks pass; that plan is physics by the same checks as a converged one, in no more
+    iterations."""
+    problem, sol, refs = swaying
+    planner = RecedingHorizonPlanner(problem)
+    chi = sol.X[2]
+    faster = dataclasses.replace(refs, com_velocity=np.array([0.0, 0.1, 0.0]))     # work for the solve to do
+    converged = problem.solve(chi, faster, guess=sol, shift_knots=2, budget=True)
+    checked = problem.solve(chi, faster, guess=sol, shift_knots=2, budget=True, accept=planner.iterate_passes)
+    assert converged.success and converged.status.startswith("Solve")
+    assert checked.success and checked.status == "Solved_To_Plan_Checks"
+    assert checked.iterations <= converged.iterations
+    tol = icub_settings.solver.constraint_tolerance
+    assert checked.constraint_violation <= tol
+    assert problem.violation(checked.X, checked.U, faster) <= tol
+    check = planner.check(checked)
+    assert planner.passes(check)
+    assert check.max_loaded_slip_speed <= 0.01 and check.max_contact_product <= 0.02
+    assert check.max_com_consistency_error <= 1e-4
+    m, g = problem.robot.mass, 9.81       # the plan still carries the weight at every knot (39)
+    for x in checked.X:
+        assert abs(problem.X.get_np(x, "f")[2].sum() - m * g) < 0.1 * m * g
+    assert problem.iterate_watch is None      # the watch is the one solve's only

@@ -3,7 +3,6 @@ last valid state kept, the node planning on; state at 1 kHz during a solve with 
 queues; every published number finite; every message the node took in its log."""
 
 import math
-import random
 import resource
 import threading
 import time
@@ -47,10 +46,10 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * resource.getpagesize() / 2**20
 
 
-def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path):
+def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path, ros_domain):
     log = tmp_path / "faults.mcap"
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(100, 200))
+    rclpy.init(context=ctx, domain_id=ros_domain())
     planner = PlannerNode(context=ctx, parameter_overrides=[Parameter("node.log", value=str(log)),
                                                             Parameter("node.status_period", value=0.2),
                                                             Parameter("solver.warm_max_cpu_time", value=3.0)])

@@ -9,7 +9,6 @@ log read back by rosbags and by the mcap reader.
 
 import math
 import os
-import random
 import threading
 import time
 
@@ -35,11 +34,11 @@ CYCLES = 12
 
 
 @pytest.fixture(scope="module")
-def session(tmp_path_factory):
+def session(tmp_path_factory, ros_domain):
     os.environ["OMP_NUM_THREADS"] = "1"
     log = tmp_path_factory.mktemp("node") / "node.mcap"
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(100, 200))
+    rclpy.init(context=ctx, domain_id=ros_domain())
     planner = PlannerNode(context=ctx, parameter_overrides=[Parameter("use_sim_time", value=True),
                                                             Parameter("node.log", value=str(log))])
     mock = MockRobot(context=ctx, parameter_overrides=[Parameter("lockstep", value=0.2)])

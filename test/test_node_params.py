@@ -27,18 +27,16 @@ def test_unknown_key_stops_node(tmp_path):
     assert out.returncode == 2 and "weights.swng" in out.stderr
 
 
-def test_the_node_declares_what_it_reads_and_takes_the_shared_params_file():
+def test_the_node_declares_what_it_reads_and_takes_the_shared_params_file(ros_domain):
     """The shipped params file holds the command line's walk.* and toy.* too: the node takes the file,
     declares its own groups with their descriptions, and leaves the others undeclared."""
-    import random
-
     import rclpy
 
     from dcc_planner_ros.core.settings import NODE_GROUPS, PARAMETERS, robot_config_path
     from dcc_planner_ros.ros.node import PlannerNode
 
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=random.randint(100, 200),
+    rclpy.init(context=ctx, domain_id=ros_domain(),
                args=["--ros-args", "--params-file", str(robot_config_path("icub")), "-p", "node.log:=''"])
     node = PlannerNode(context=ctx)
     try:

@@ -2,7 +2,6 @@
 the planning thread joined and the MCAP log finished (indexed, readable)."""
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -17,8 +16,8 @@ def _start(args, env):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _env():
-    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(100, 200)), "OMP_NUM_THREADS": "1"}
+def _env(domain: int):
+    return {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
 
 
 def _counts(path):
@@ -29,9 +28,9 @@ def _counts(path):
         return {c.topic: c.msgcount for c in reader.connections}
 
 
-def test_sigterm_while_waiting_finishes_the_log(tmp_path):
+def test_sigterm_while_waiting_finishes_the_log(tmp_path, ros_domain):
     log = tmp_path / "node.mcap"
-    proc = _start(["node", "--ros-args", "-p", f"node.log:={log}", "-p", "node.status_period:=0.2"], _env())
+    proc = _start(["node", "--ros-args", "-p", f"node.log:={log}", "-p", "node.status_period:=0.2"], _env(ros_domain()))
     time.sleep(8.0)
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=30)
@@ -39,11 +38,11 @@ def test_sigterm_while_waiting_finishes_the_log(tmp_path):
     assert _counts(log)["dcc_planner/status"] >= 5
 
 
-def test_sigint_during_a_solve_stops_the_solve_joins_the_thread_and_finishes_the_log(tmp_path):
+def test_sigint_during_a_solve_stops_the_solve_joins_the_thread_and_finishes_the_log(tmp_path, ros_domain):
     import rclpy
     from geometry_msgs.msg import PoseStamped
 
-    env = _env()
+    env = _env(ros_domain())
     log = tmp_path / "node.mcap"
     node = _start(["node", "--ros-args", "-p", "use_sim_time:=true", "-p", f"node.log:={log}"], env)
     mock = _start(["mock-robot", "--ros-args", "-p", "lockstep:=0.2"], env)

@@ -104,3 +104,45 @@ def test_real_time_iterations_with_the_riccati_qp_reach_ipopts_optimum(icub, icu
         assert solver.stats()["iter_count"] == steps
     assert violation[12] < 1e-4 < violation[1], violation
     assert res["f"] == pytest.approx(converged.cost, rel=1e-3)
+
+
+def test_fatrop_takes_the_stage_form_in_its_order_and_reaches_ipopts_optimum(icub, icub_settings, icub_symbolic,
+                                                                              standing_references):
+    """core/fatrop_nlp.py: the stage form's rows regrouped by stage (the defect x_{k+1} - F(x_k, u_k)
+    first, then the rows of (x_k, u_k)), the initial state fixed by rows. fatrop solves it, from
+    standing towards a CoM velocity of 0.2 m/s on three intervals, to Ipopt's plan."""
+    from dcc_planner_ros.core.fatrop_nlp import FatropSolver, fatrop_functions, horizon_expressions
+    settings = icub_settings.replace(**{"horizon.interval_end": "prediction", "horizon.knots": 3,
+                                        "solver.derivatives": "casadi"})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    chi = standing_state(P)
+    refs = standing_references(P, chi, com_velocity=(0.2, 0.0, 0.0))
+    converged = P.solve(chi, refs)
+    assert converged.success
+    funcs, order = fatrop_functions(P)
+    F = {f.name(): f for f in funcs}
+    # the same rows: the problem's in stage order, and x_0 - chi0 (zero on the plan)
+    p = refs.vector()
+    g_problem = np.concatenate([np.asarray(P.interval(converged.X[k], converged.U[k], converged.X[k + 1], p,
+                                                      P.frame_weights[k])[0]).ravel() for k in range(P.N)])
+    g_fatrop = np.asarray(F["nlp_g"](converged.w, np.r_[p, chi])).ravel()
+    assert len(g_fatrop) == len(g_problem) + P.nx == sum(order.ng) + P.N * P.nx
+    np.testing.assert_allclose(g_fatrop, order.take(g_problem), atol=1e-9)
+    np.testing.assert_array_equal(order.back(order.take(g_problem)), g_problem)
+    sx_nlp, sx_order = horizon_expressions(P)      # the same order in the horizon's SX expressions
+    np.testing.assert_array_equal(sx_order.origin, order.origin)
+    np.testing.assert_allclose(np.asarray(sx_nlp(converged.w, np.r_[p, chi])[1]).ravel(), g_fatrop, atol=1e-9)
+    # the Hessian of the Lagrangian has no entry between two stages: fatrop's Riccati recursion sees it whole
+    step = P.nx + P.nu
+    stage = np.minimum(np.arange(P.n_w) // step, P.N)
+    rows, cols = (np.array(i) for i in F["nlp_hess_l"].sparsity_out(1).get_triplet())
+    assert len(rows) > 0 and np.array_equal(stage[rows], stage[cols])
+    # fatrop, a Riccati interior point, ends at Ipopt's plan
+    fatrop = FatropSolver(P, {"print_level": 0, "max_iter": 300, "tol": 1e-6}, compiled=False)
+    args = P.solve_arguments(chi, refs)
+    res = fatrop(args)
+    g = np.asarray(F["nlp_g"](res["x"], np.r_[p, chi])).ravel()
+    from dcc_planner_ros.core.ocp import bound_violation
+    assert bound_violation(g, order.take(args["lbg"]), order.take(args["ubg"])) < 1e-5
+    np.testing.assert_allclose(res["x"][:P.nx], chi, atol=1e-6)
+    assert res["f"] == pytest.approx(converged.cost, rel=1e-3)

@@ -6,7 +6,6 @@ named and planning goes on after it, and SIGINT stops the node with exit code 0 
 import copy
 import math
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -33,8 +32,8 @@ def _stamp(ns: int):
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def test_mock_robot_and_node_with_their_defaults_plan_and_walk_together(tmp_path):
-    domain = random.randint(100, 200)
+def test_mock_robot_and_node_with_their_defaults_plan_and_walk_together(tmp_path, ros_domain):
+    domain = ros_domain()
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "OMP_NUM_THREADS": "1"}
     log = tmp_path / "node.mcap"
     cli = [sys.executable, "-m", "dcc_planner_ros.apps.cli"]

@@ -125,6 +125,10 @@ PLANNER_CASES = {
     "exact Hessian, no plan library (the first plan a cold start)": {"solver.hessian": "exact",
                                                                      "solver.plan_library": ""},
     "exact Hessian, bounded cycle (5 SQP steps)": {"solver.hessian": "exact", "solver.mode": "rti"},
+    "exact Hessian, checked cycle (Ipopt stopped at the plan checks)": {"solver.hessian": "exact",
+                                                                       "solver.mode": "checked"},
+    "exact Hessian, fixed barrier 1e-2": {"solver.hessian": "exact", "solver.warm_start_mu": 1e-2,
+                                          "solver.extra_ipopt_options": "mu_target=0.01"},
     "exact Hessian, bounded cycle on the stage form (3 SQP steps, HPIPM)": {
         "solver.hessian": "exact", "solver.mode": "rti", "solver.rti_qp": "hpipm", "solver.rti_steps": 3,
         "horizon.interval_end": "prediction"},

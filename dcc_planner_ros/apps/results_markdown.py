@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import re
 import shlex
 import subprocess
@@ -28,6 +29,13 @@ PREFIX = {"scenario": "scenarios", "physics": "physics", "planner": "planner", "
 
 def _f(fmt: str, value) -> str:
     return "" if value is None else format(value, fmt)
+
+
+def _split(per_iteration: float | None, function_share: float | None) -> str:
+    """An iteration's milliseconds in the compiled functions / in the rest (Ipopt, mostly MUMPS)."""
+    if per_iteration is None or function_share is None or not math.isfinite(function_share):
+        return ""
+    return f"{per_iteration * function_share:.0f} / {per_iteration * (1 - function_share):.0f}"
 
 
 def _name(c: dict) -> str:
@@ -82,6 +90,8 @@ COLUMNS = {
         ("iterations", lambda c: _f(".0f", c["iterations_median"])),
         ("real-time factor", lambda c: _f(".1f", c["real_time_factor"])),
         ("ms/iteration", lambda c: _f(".0f", c["time_per_iteration_ms"])),
+        ("functions / linear algebra [ms/iteration]", lambda c: _split(c.get("time_per_iteration_ms"),
+                                                                         c.get("function_time_share"))),
         ("failed", lambda c: f"{c['failed_solves']}/{c['cycles']}"),
     ],
     "solvers": [
@@ -90,6 +100,9 @@ COLUMNS = {
         ("median [s]", lambda c: _f(".3f", c["warm_cycle_s"]["median"])),
         ("iterations", lambda c: str(c["iterations_median"])),
         ("real-time factor", lambda c: _f(".2f", c["real_time_factor"])),
+        ("functions / linear algebra [ms/iteration]",
+         lambda c: "" if c.get("function_ms_per_iteration") is None else
+         f"{c['function_ms_per_iteration']:.0f} / {c['linear_algebra_ms_per_iteration']:.0f}"),
         ("violation", lambda c: _f(".1e", c["constraint_violation"])),
         ("cost (converged)", lambda c: f"{c['cost']:.1f} ({c['reference_cost']:.1f})"),
         ("first control off by", lambda c: _f(".2f", c["first_control_difference"])),

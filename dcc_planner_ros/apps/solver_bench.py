@@ -12,7 +12,8 @@ functions:
 - the stage form (``horizon.interval_end: prediction``): SQP steps with HPIPM's Riccati QP
   (``solver.rti_qp: hpipm``, core/stage_rti.py), 1, 3 and 5 full steps;
 - ``fatrop`` on the stage form, with the stage structure given (x_k, u_k stage-wise, the
-  constraints reordered by stage), on an SX graph of the horizon that CasADi differentiates itself.
+  constraints reordered by stage), on an SX graph of the horizon that CasADi differentiates itself,
+  and on the compiled interval functions (core/fatrop_nlp.py), with and without a larger first barrier.
 
 Each is reported with its wall time, iterations, the constraint violation it leaves, its cost, and
 how far its first control (what the robot executes) is from the converged one.
@@ -25,6 +26,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..core.fatrop_nlp import FatropSolver
 from ..core.ocp import DCCProblem, bound_violation
 from ..core.planner_state import standing_state
 from ..core.planning_core import PlanningCore
@@ -60,53 +62,6 @@ def _violation(problem: DCCProblem, args: dict, w: np.ndarray, g: np.ndarray) ->
     return max(bound_violation(g, args["lbg"], args["ubg"]), bound_violation(w, args["lbx"], args["ubx"]))
 
 
-def _fatrop_problem(problem: DCCProblem, args: dict):
-    """The NLP in fatrop's stage form: per stage k the dynamics defect of interval k (x_{k+1}),
-    the initial-state rows (k = 0), the knot rows of x_k (k >= 1) and the interval rows of (x_k, u_k);
-    the initial state is a parameter. Returns (the NLP, the solver's inputs, fatrop's structure options)."""
-    P = problem
-    N, nx, nu, step = P.N, P.nx, P.nu, P.nx + P.nu
-    gs, n_block = P.g_slices, P.n_g_block
-    rows_of = {name: np.arange(gs[name].start, gs[name].stop) for name in gs}
-    knot_rows = np.r_[rows_of["kinematics"], rows_of["ineq"]]
-    interval_rows = np.r_[rows_of["momentum"], rows_of["complementarity"]]
-    n_ref = len(args["p"])
-    w, par = ca.SX.sym("w", P.n_w), ca.SX.sym("p", n_ref + nx)
-    refs, chi0 = par[:n_ref], par[n_ref:]
-    blocks, costs = [], []
-    for k in range(N):
-        o = k * step
-        g_k, c_k = P.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], refs, P.frame_weights[k])
-        blocks.append(g_k)
-        costs.append(c_k)
-    rows, origin = [], []
-    for k in range(N + 1):
-        if k < N:
-            rows.append(blocks[k][rows_of["defect"].tolist()])
-            origin += list(k * n_block + rows_of["defect"])
-        if k == 0:
-            rows.append(w[:nx] - chi0)
-            origin += [-1] * nx
-        else:
-            rows.append(blocks[k - 1][knot_rows.tolist()])
-            origin += list((k - 1) * n_block + knot_rows)
-        if k < N:
-            rows.append(blocks[k][interval_rows.tolist()])
-            origin += list(k * n_block + interval_rows)
-    origin = np.array(origin)
-    pick = np.maximum(origin, 0)
-    lbx, ubx = args["lbx"].copy(), args["ubx"].copy()
-    lbx[:nx], ubx[:nx] = P.x_lb, P.x_ub          # the initial state is fixed by its rows instead
-    inputs = {"x0": args["x0"], "lam_x0": args["lam_x0"],
-              "lam_g0": np.where(origin >= 0, args["lam_g0"][pick], 0.0),
-              "lbx": lbx, "ubx": ubx, "lbg": np.where(origin >= 0, args["lbg"][pick], 0.0),
-              "ubg": np.where(origin >= 0, args["ubg"][pick], 0.0), "p": np.r_[args["p"], args["x0"][:nx]]}
-    ng = [nx + len(interval_rows)] + [len(knot_rows) + len(interval_rows)] * (N - 1) + [len(knot_rows)]
-    nlp = {"x": w, "p": par, "f": sum(costs), "g": ca.vertcat(*rows)}
-    options = {"structure_detection": "manual", "N": N, "nx": [nx] * (N + 1), "nu": [nu] * N + [0], "ng": ng}
-    return nlp, inputs, options
-
-
 def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[dict]:
     """Each solver from the same warm-start point, `repeats` times; the converged Ipopt solve first
     (the reference of the cost and of the first control)."""
@@ -135,7 +90,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
 
     def run(name: str, make, inputs: dict | None = None):
         if progress:
-            progress(len(out), 12, name)
+            progress(len(out), 15, name)
         case = {"name": f"solver: {name}", **base}
         walls = []
         try:
@@ -151,6 +106,19 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
         stats = solver.stats()
         it = int(stats.get("iter_count", -1))
         median = float(np.median(walls))
+        # each iteration split into the NLP's functions and the rest (the linear algebra: MUMPS in
+        # Ipopt, the Riccati recursion in fatrop), from the solver's own timers of the last solve
+        inner = stats.get("fatrop")
+        if inner:
+            functions = sum(inner[k] for k in ("eval_hess_time", "eval_jac_time", "eval_cv_time",
+                                               "eval_grad_time", "eval_obj_time"))
+            linear_algebra = inner["compute_sd_time"]
+        else:
+            functions = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
+            linear_algebra = walls[-1] - functions
+        if it > 0:
+            case.update(function_ms_per_iteration=1e3 * functions / it,
+                        linear_algebra_ms_per_iteration=1e3 * linear_algebra / it)
         case.update(status=str(stats.get("return_status", stats.get("success", ""))), iterations_median=it, samples=repeats,
                     warm_cycle_s={"median": median, "p95": float(np.percentile(walls, 95))},
                     real_time_factor=median / advance_s, time_per_iteration_ms=1e3 * median / max(it, 1),
@@ -181,13 +149,13 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     for n in (1, 3, 5):
         run(f"SQP real-time iteration, HPIPM on the stage form, {n} step{'s' if n > 1 else ''}",
             lambda n=n: stage.rti_solver(n))
-    # the initial state is fixed by rows in fatrop's form, so the shifted start's first knot is chi0
-    nlp, inputs, structure = _fatrop_problem(stage, args)
-    run("fatrop on the stage form, 100 iterations at most",
-        lambda: ca.nlpsol("fatrop", "fatrop", nlp, {**structure, "print_time": False, "error_on_fail": False,
-                                                    "calc_lam_p": False,
-                                                    "fatrop": {"print_level": 0, "max_iter": 100, "tol": 1e-3}}),
-        inputs)
+    # fatrop fixes the initial state by rows (core/fatrop_nlp.py): the shifted start's first knot is chi0
+    for compiled, mu in ((False, None), (True, None), (True, 1e-2)):
+        fatrop_options = {"print_level": 0, "max_iter": 400, "tol": 1e-3, **({"mu_init": mu} if mu else {})}
+        fatrop = FatropSolver(stage, fatrop_options, compiled=compiled)
+        how = "compiled" if compiled else "CasADi's SX derivatives of the horizon"
+        run(f"fatrop on the stage form, {how}{f', mu_init {mu:g}' if mu else ''}, 400 iterations at most",
+            lambda fatrop=fatrop: fatrop.solver, fatrop.inputs(args))
     for c in out:
         c["point_s"] = point_s
     return out

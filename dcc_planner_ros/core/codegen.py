@@ -8,6 +8,7 @@ code: different expressions generate different source. The cache folder is
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
@@ -61,20 +62,28 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
     key = hashlib.sha256((code + " ".join(cmd) + ca.__version__).encode()).hexdigest()[:20]
     lib = cache_dir() / f"{name}_{key}.so"
     if not lib.is_file():
-        t1 = time.perf_counter()
-        work = cache_dir() / f".{name}_{key}_{os.getpid()}"
-        work.mkdir(exist_ok=True)
-        c_file = work / f"{name}.c"
-        c_file.write_text(code)
-        out = work / "lib.so"
-        res = subprocess.run(cmd + [str(c_file), "-o", str(out), "-lm"], capture_output=True, text=True)
-        if res.returncode != 0:
-            raise RuntimeError(f"compiling {name} failed: {res.stderr[-2000:]}")
-        os.replace(out, lib)  # atomic: concurrent builders never see a half-written library
-        shutil.rmtree(work, ignore_errors=True)
-        CompileStats.compile_s += time.perf_counter() - t1
-        if verbose:
-            print(f"compiled {name} in {time.perf_counter() - t1:.1f} s -> {lib}")
+        with open(cache_dir() / f".{name}_{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)   # one builder per library: the others wait, then load it
+            if not lib.is_file():
+                _build(cmd, code, name, key, lib, verbose)
     if return_path:
         return str(lib)
     return [ca.external(f.name(), str(lib)) for f in functions]
+
+
+def _build(cmd: list[str], code: str, name: str, key: str, lib: Path, verbose: bool) -> None:
+    """Compile `code` into `lib`."""
+    t1 = time.perf_counter()
+    work = cache_dir() / f".{name}_{key}_{os.getpid()}"
+    work.mkdir(exist_ok=True)
+    c_file = work / f"{name}.c"
+    c_file.write_text(code)
+    out = work / "lib.so"
+    res = subprocess.run(cmd + [str(c_file), "-o", str(out), "-lm"], capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"compiling {name} failed: {res.stderr[-2000:]}")
+    os.replace(out, lib)  # atomic: concurrent builders never see a half-written library
+    shutil.rmtree(work, ignore_errors=True)
+    CompileStats.compile_s += time.perf_counter() - t1
+    if verbose:
+        print(f"compiled {name} in {time.perf_counter() - t1:.1f} s -> {lib}")

@@ -193,9 +193,11 @@ class _AbortCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
-        abort, deadline = self.problem.abort, self.problem.deadline
+        abort, deadline, watch = self.problem.abort, self.problem.deadline, self.problem.iterate_watch
         # Ipopt calls back from the solving thread: its CPU time is the solve's, whatever else runs
         stop = (abort is not None and abort.is_set()) or (deadline is not None and time.thread_time() > deadline)
+        if not stop and watch is not None and watch(np.asarray(arg[0]).ravel(), np.asarray(arg[2]).ravel()):
+            self.problem.stopped_early = stop = True
         return [1 if stop else 0]
 
 
@@ -215,6 +217,10 @@ class DCCProblem:
         t_build = time.perf_counter()
         self.abort = None       # a threading.Event: set, it stops the solve in progress (node shutdown)
         self.deadline = None    # time.thread_time() after which a solve stops: a warm cycle's CPU budget
+        # called with each Ipopt iterate (w, g): True stops the solve there (an inexact cycle whose
+        # iterate already passes the plan checks); stopped_early says that it did
+        self.iterate_watch = None
+        self.stopped_early = False
         self.robot, self.settings = robot, settings
         self.sym = symbolic or SymbolicModel(robot)
         self.N, self.dt = settings.horizon.knots, settings.horizon.dt
@@ -833,8 +839,12 @@ class DCCProblem:
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
               shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False,
-              unloaded: dict[str, int] | None = None) -> Solution:
+              unloaded: dict[str, int] | None = None, accept=None) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
+
+        With `accept` (a function of an iterate's states and controls, X and U), Ipopt stops at the
+        first iterate that meets every constraint and bound within ``solver.constraint_tolerance`` and
+        that `accept` passes: status ``Solved_To_Plan_Checks``, an inexact but feasible plan.
 
         With ``warm`` (and ``solver.warm_start``) Ipopt starts from the guess's multipliers too,
         with small pushes and barrier; without, it starts from the guess's primal only, as cold.
@@ -845,8 +855,18 @@ class DCCProblem:
         shift = self.last_shift      # the feasible tail's solve, part of the cycle's time
         rti = rti and guess is not None
         solver = self.rti_solver() if rti else self.nlp_solver(warm and guess is not None, budget)
+        tolerance = self.settings.solver.constraint_tolerance
+        if accept is not None and not rti:
+            def watch(w: np.ndarray, g: np.ndarray) -> bool:
+                return (max(bound_violation(g, args["lbg"], args["ubg"]), bound_violation(w, args["lbx"], args["ubx"]))
+                        <= tolerance and bool(accept(*self.unpack(w))))
+            self.iterate_watch = watch
+        self.stopped_early = False
         t0 = time.perf_counter()
-        res = solver(**args)
+        try:
+            res = solver(**args)
+        finally:
+            self.iterate_watch = None
         dt = time.perf_counter() - t0 + shift.get("shift_time_s", 0.0)
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
@@ -855,7 +875,9 @@ class DCCProblem:
         X, U = self.unpack(w)
         success = bool(stats.get("success", False))
         status = str(stats.get("return_status", ""))
-        if status == "User_Requested_Stop" and not (self.abort is not None and self.abort.is_set()):
+        if status == "User_Requested_Stop" and self.stopped_early:
+            status, success = "Solved_To_Plan_Checks", True
+        elif status == "User_Requested_Stop" and not (self.abort is not None and self.abort.is_set()):
             status = "Cycle_Budget_Exceeded"
         if rti:   # a bounded cycle succeeds when its plan is feasible, converged or not
             viol = max(viol, bound_violation(w, args["lbx"], args["ubx"]))

@@ -64,6 +64,14 @@ class PlanCheck:
     max_loaded_sway: float = 0.0     # a loaded point's forward kinematics off its line between knots [m]
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """States and controls alone, as RecedingHorizonPlanner.check reads a plan (an Ipopt iterate)."""
+
+    X: np.ndarray
+    U: np.ndarray
+
+
 def _after(spent: Solution | None, sol: Solution) -> Solution:
     """`sol`, the attempt that followed `spent`, with what `spent` took added to its time and iterations."""
     if spent is not None:
@@ -575,6 +583,10 @@ class RecedingHorizonPlanner:
                 and check.max_contact_product <= MAX_CONTACT_PRODUCT
                 and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-3)
 
+    def iterate_passes(self, X: np.ndarray, U: np.ndarray) -> bool:
+        """Whether an iterate's plan passes the walk's checks (solver.mode checked stops there)."""
+        return self.passes(self.check(_Plan(X, U)))
+
     def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
         """One cycle's solve from the state `chi`, `shift_knots` after the previous cycle's.
 
@@ -623,8 +635,10 @@ class RecedingHorizonPlanner:
         standing guess: first within STANDING_FIRST_TOLERANCES of ``walk.goal_tolerance`` and of
         ``walk.yaw_tolerance`` (`yaw_error`), else last."""
         shift = self._since
+        mode = self.settings.solver.mode
+        accept = self.iterate_passes if mode == "checked" else None
         sol = self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True,
-                                 rti=self.settings.solver.mode == "rti")
+                                 rti=mode == "rti", accept=accept)
         attempts.append(sol.status)
         w0 = sol.extra["start"]      # the shifted plan (and feasible tail) the retries start from
         if not sol.success and sol.status not in STOPPED and self.settings.solver.mode == "rti":

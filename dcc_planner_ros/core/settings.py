@@ -304,8 +304,9 @@ class SolverSettings:
                                               lo=1.0, hi=1e4)
     cold_start_normal: str = param("dcc", "the normal variant whose cold plan starts the cold start of "
                                           "another configured variant", choices=NORMAL_KINDS)
-    mode: str = param("converged", "a warm cycle: converged (Ipopt) or rti (solver.rti_steps SQP steps, "
-                                   "then Ipopt if infeasible)", choices=("converged", "rti"))
+    mode: str = param("converged", "a warm cycle: converged (Ipopt), checked (Ipopt stopped at the first "
+                                   "feasible iterate that passes the plan checks) or rti (solver.rti_steps "
+                                   "SQP steps, then Ipopt if infeasible)", choices=("converged", "checked", "rti"))
     rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps)", lo=1, hi=100)
     rti_qp: str = param("piqp", "the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the "
                                 "stage form, core/stage_rti.py)", choices=("piqp", "hpipm"))
