@@ -100,6 +100,19 @@ def test_defaults_equal_icub_file(icub_settings):
      dcc_planner:
        parameters: {}
      """, ["ros__parameters"]),
+    ("""\
+     dcc_planner:
+       ros__parameters:
+         solver:
+           cold_start_relaxations: [3.0, 2.0]
+     """, ["solver.cold_start_relaxations", "end with 1"]),
+    ("""\
+     dcc_planner:
+       ros__parameters:
+         solver:
+           hessian: gauss-newton
+           derivatives: casadi
+     """, ["solver.hessian", "solver.derivatives"]),
     ("dcc_planner: [unclosed\n", ["YAML"]),
     ("""\
      dcc_planner:

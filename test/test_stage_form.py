@@ -80,19 +80,26 @@ def test_each_interval_is_a_stage_of_its_own_state_and_control(problems, standin
     assert min(coupled["knot"]) > 0, coupled
 
 
-def test_real_time_iterations_with_the_riccati_qp_reach_ipopts_optimum(icub, icub_settings, icub_symbolic,
-                                                                          standing_references):
-    """SQP steps with HPIPM on the stage form (solver.rti_qp hpipm) from standing, towards a CoM
-    velocity of 0.2 m/s, on three intervals: they end where Ipopt ends, feasible, at its cost."""
-    from dcc_planner_ros.core.ocp import bound_violation
+def three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references, **changes):
+    """(problem, chi, references, Ipopt's plan): the stage form on three intervals with CasADi's own
+    derivatives, from standing towards a CoM velocity of 0.2 m/s."""
     settings = icub_settings.replace(**{"horizon.interval_end": "prediction", "horizon.knots": 3,
-                                        "solver.derivatives": "casadi", "solver.mode": "rti",
-                                        "solver.rti_qp": "hpipm"})
+                                        "solver.derivatives": "casadi", **changes})
     P = DCCProblem(icub, settings, icub_symbolic)
     chi = standing_state(P)
     refs = standing_references(P, chi, com_velocity=(0.2, 0.0, 0.0))
     converged = P.solve(chi, refs)
     assert converged.success
+    return P, chi, refs, converged
+
+
+def test_real_time_iterations_with_the_riccati_qp_reach_ipopts_optimum(icub, icub_settings, icub_symbolic,
+                                                                          standing_references):
+    """SQP steps with HPIPM on the stage form (solver.rti_qp hpipm) from standing, towards a CoM
+    velocity of 0.2 m/s, on three intervals: they end where Ipopt ends, feasible, at its cost."""
+    from dcc_planner_ros.core.ocp import bound_violation
+    P, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references,
+                                                        **{"solver.mode": "rti", "solver.rti_qp": "hpipm"})
     args = P.solve_arguments(chi, refs)
     solver = P.rti_solver(12)
     violation = {}
@@ -112,13 +119,7 @@ def test_fatrop_takes_the_stage_form_in_its_order_and_reaches_ipopts_optimum(icu
     first, then the rows of (x_k, u_k)), the initial state fixed by rows. fatrop solves it, from
     standing towards a CoM velocity of 0.2 m/s on three intervals, to Ipopt's plan."""
     from dcc_planner_ros.core.fatrop_nlp import FatropSolver, fatrop_functions, horizon_expressions
-    settings = icub_settings.replace(**{"horizon.interval_end": "prediction", "horizon.knots": 3,
-                                        "solver.derivatives": "casadi"})
-    P = DCCProblem(icub, settings, icub_symbolic)
-    chi = standing_state(P)
-    refs = standing_references(P, chi, com_velocity=(0.2, 0.0, 0.0))
-    converged = P.solve(chi, refs)
-    assert converged.success
+    P, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references)
     funcs, order = fatrop_functions(P)
     F = {f.name(): f for f in funcs}
     # the same rows: the problem's in stage order, and x_0 - chi0 (zero on the plan)

@@ -167,7 +167,8 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     robot = RobotModel(base.robot)
     sym = SymbolicModel(robot)
     out = []
-    for name in selected(PLANNER_CASES, only):
+    names = selected(PLANNER_CASES, only)
+    for name in names:
         changes = PLANNER_CASES[name]
         settings = base.replace(**changes, **{"walk.max_cycles": cycles})
         CompileStats.compile_s = 0.0
@@ -192,7 +193,7 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
             "statuses": sorted(set(rec.status)),
         })
         if progress:
-            progress(len(out), len(PLANNER_CASES), name)
+            progress(len(out), len(names), name)
     return out
 
 

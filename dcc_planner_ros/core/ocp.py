@@ -551,8 +551,6 @@ class DCCProblem:
                 opts["ipopt"]["hessian_approximation"] = "exact"  # Ipopt calls our nlp_hess_l
             source = library
         else:
-            if s.hessian == "gauss-newton":
-                raise ValueError("solver.hessian gauss-newton needs solver.derivatives structured")
             source = self._horizon_nlp()
         self.compile_time_s = time.perf_counter() - t0
         self._source = source

@@ -548,6 +548,16 @@ def _check_consistency(s: Settings, source: str) -> None:
     if s.solver.rti_qp == "hpipm" and s.horizon.interval_end != "prediction":
         raise SettingsError(f"{source}: parameter 'solver.rti_qp' hpipm takes the stage form: set "
                             "'horizon.interval_end' to prediction")
+    if s.solver.hessian == "gauss-newton" and s.solver.derivatives != "structured":
+        raise SettingsError(f"{source}: parameter 'solver.hessian' gauss-newton needs 'solver.derivatives' "
+                            "structured (the residuals' Jacobian is the compiled interval's)")
+    for name in ("cold_start_relaxations", "cold_start_last_relaxations"):
+        factors = getattr(s.solver, name)
+        # the continuation ends at the problem itself: a last factor above 1 would leave the first
+        # plan a solution of a relaxed problem
+        if not factors or factors[-1] != 1.0:
+            raise SettingsError(f"{source}: parameter 'solver.{name}' must end with 1 (the problem itself), "
+                                f"got {factors!r}")
 
 
 def settings_from_flat(flat: Mapping[str, Any], source: str = "<parameters>") -> Settings:
