@@ -21,9 +21,10 @@ run: $(STAMP)
 	$(VENV)/bin/dcc-planner demo --out $(RUN_OUT)
 
 # two test processes, one per core (pytest-xdist; a test file stays in one process, so its
-# module's fixtures are built once)
+# module's fixtures are built once); then the tests marked alone, which assert a rate under load
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --timeout=900 --durations=12 -p no:cacheprovider test
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile -m "not alone" --timeout=900 --durations=12 -p no:cacheprovider test
+	$(VENV)/bin/python -m pytest -q -m alone --timeout=900 -p no:cacheprovider test
 
 clean:
 	rm -rf $(VENV) build install log

@@ -8,6 +8,7 @@ import threading
 import time
 
 import numpy as np
+import pytest
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -46,6 +47,7 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * resource.getpagesize() / 2**20
 
 
+@pytest.mark.alone      # how much of a 1 kHz state stream the node takes in: not beside another test
 def test_bad_input_is_named_and_dropped_and_overload_stays_bounded(tmp_path, ros_domain):
     log = tmp_path / "faults.mcap"
     ctx = rclpy.Context()
