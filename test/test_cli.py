@@ -73,3 +73,22 @@ def test_the_readme_synopses_are_the_parsers():
         options = {o for a in sub._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
         named = set(re.findall(r"--[a-z][a-z-]*", synopses[name])) - {"--ros-args"}
         assert named == options, (name, named ^ options)
+
+
+def test_every_subcommand_has_help_that_names_each_of_its_options():
+    """`dcc-planner SUB --help` for every subcommand, through the installed entry point: exit 0, the
+    subcommand's usage, every option it takes, and a description of each."""
+    from dcc_planner_ros.apps.cli import build_parser
+
+    parser = build_parser()
+    subs = next(a for a in parser._subparsers._group_actions).choices
+    assert {"walk", "sim", "demo", "bench", "replay", "plans"} <= set(subs)
+    for name, sub in subs.items():     # node and mock-robot take ROS's arguments, not this parser's
+        out = run(name, "--help")
+        assert out.returncode == 0, (name, out.stderr)
+        assert f"usage: dcc-planner {name}" in out.stdout, name
+        for action in sub._actions:
+            for option in action.option_strings:
+                assert option in out.stdout, (name, option)
+            if action.option_strings and "--help" not in action.option_strings:
+                assert action.help, f"{name} {action.option_strings[0]} has no description"

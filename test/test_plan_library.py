@@ -6,18 +6,46 @@ import pytest
 
 from dcc_planner_ros.core.mirror import M
 from dcc_planner_ros.core.ocp import GRAVITY, DCCProblem
-from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary, problem_fingerprint
+from dcc_planner_ros.core.contact_state import point_load_threshold
+from dcc_planner_ros.core.plan_library import PLANS_DIR, Entry, PlanLibrary, problem_fingerprint
 from dcc_planner_ros.core.planner_state import standing_state
 from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner
+from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.settings import load_robot_settings
 
 REBUILD = "rebuild them with `dcc-planner plans --robot {robot}` (the problem changed)"
 
 
-@pytest.mark.parametrize("robot", ["icub"])
-def test_the_shipped_plans_belong_to_the_shipped_config(robot, icub_problem):
-    library = PlanLibrary(icub_problem, PLANS_DIR)
-    names = {e.name for e in library.entries}
-    assert "ahead" in names, f"no shipped plan matches config/{robot}.yaml's problem: " + REBUILD.format(robot=robot)
+@pytest.mark.parametrize("robot", ["icub", "talos"])
+def test_every_shipped_plan_belongs_to_its_robots_config_and_starts_standing(robot, request):
+    """Each file of config/plans is a plan of its robot's shipped problem (none stale), starting from
+    the standing state with the forces carrying the weight, and unloading a foot within the horizon."""
+    if robot == "icub":
+        problem = request.getfixturevalue("icub_problem")
+    else:       # the fingerprint is the problem's, not the solver's: CasADi's own derivatives, no compiling
+        settings = load_robot_settings(robot).replace(**{"solver.derivatives": "casadi"})
+        problem = DCCProblem(RobotModel(settings.robot), settings)
+    files = sorted(PLANS_DIR.glob(f"{robot}-*.npz"))
+    assert "ahead" in {Entry.load(p).name for p in files}
+    fingerprint = problem_fingerprint(problem)
+    stale = [p.name for p in files if Entry.load(p).fingerprint != fingerprint]
+    assert not stale, f"{stale} do not match config/{robot}.yaml's problem: " + REBUILD.format(robot=robot)
+    library = PlanLibrary(problem, PLANS_DIR)
+    assert sorted(e.name for e in library.entries) == sorted(Entry.load(p).name for p in files)
+    weight = problem.robot.mass * np.linalg.norm(GRAVITY)
+    standing = standing_state(problem)
+    per_foot = len(problem.feet_index["left"])
+    for entry in library.entries:
+        X, _ = problem.unpack(entry.w)
+        np.testing.assert_array_equal(X[0], entry.chi)
+        forces = problem.X.get_np(X, "f")                         # (N + 1, 3, n_c)
+        assert abs(forces[0, 2].sum() - weight) < 0.02 * weight, entry.name
+        # the standing posture, moved under the entry's centroid: joints and forces as at rest
+        np.testing.assert_allclose(problem.X.get_np(entry.chi, "s"), problem.X.get_np(standing, "s"), atol=1e-6)
+        threshold = point_load_threshold(problem.robot.mass, per_foot)
+        unloaded = [foot for foot, idx in problem.feet_index.items()
+                    if np.any(forces[:, 2, idx].max(axis=1) < threshold)]
+        assert unloaded, f"{entry.name}: no foot leaves the ground in the shipped first plan"
 
 
 def test_the_fingerprint_changes_with_the_problem_and_not_with_the_solver(icub, icub_settings, icub_symbolic):
