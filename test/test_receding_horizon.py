@@ -182,7 +182,7 @@ def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(probl
     assert np.linalg.norm(X.get_np(new, "rho")) == pytest.approx(1.0)
 
 
-def test_touchdown_detection(problem):
+def test_a_touchdown_is_a_foot_coming_down_after_leaving_the_ground(problem):
     """Standing, the left foot lifted 3 cm and 0.1 m ahead unloaded, then down there with its load;
     unloaded without leaving the ground, it has not touched down."""
     chi = standing_state(problem)

@@ -160,7 +160,7 @@ def test_unknown_robot_lists_known():
         robot_config_path("r2d2")
 
 
-def test_replace_validates():
+def test_replace_checks_each_changed_value():
     s = Settings().replace(**{"contact.normal": "hyperbolic"})
     assert s.contact.normal == "hyperbolic"
     with pytest.raises(SettingsError, match="contact.normal"):
