@@ -641,7 +641,7 @@ class RecedingHorizonPlanner:
                                  rti=mode == "rti", accept=accept)
         attempts.append(sol.status)
         w0 = sol.extra["start"]      # the shifted plan (and feasible tail) the retries start from
-        if not sol.success and sol.status not in STOPPED and self.settings.solver.mode == "rti":
+        if not sol.success and sol.status not in STOPPED and mode == "rti":
             # the bounded cycle left it infeasible: Ipopt from the same shifted plan
             sol = _after(sol, self.problem.solve(chi, refs, guess=self.previous, shift_knots=shift, budget=True))
             attempts.append(sol.status)
