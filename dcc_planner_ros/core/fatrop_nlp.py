@@ -33,21 +33,32 @@ class StageOrder:
     origin: np.ndarray          # per fatrop row: the problem's row, or -1 for an initial-state row
     ng: list[int]               # the stages' non-dynamic rows, length N + 1
 
-    def take(self, problem_rows: np.ndarray, initial: np.ndarray | float = 0.0) -> np.ndarray:
+    def take(self, problem_rows: np.ndarray) -> np.ndarray:
         """A vector over the problem's rows (bounds, multipliers) in fatrop's order; the initial-state
-        rows get `initial`."""
+        rows get 0 (their bounds: x_0 - chi0 = 0)."""
         out = np.zeros(len(self.origin))
         known = self.origin >= 0
         out[known] = np.asarray(problem_rows)[self.origin[known]]
-        out[~known] = initial
         return out
+
+    def stacked(self) -> list[int]:
+        """Fatrop's row i as an index into the problem's rows with the initial-state rows stacked
+        after them (g, then x_0 - chi0)."""
+        pick = self.origin.copy()
+        initial = np.flatnonzero(pick < 0)
+        pick[initial] = int(self.origin.max()) + 1 + np.arange(len(initial))
+        return pick.tolist()
+
+    def positions(self) -> list[int]:
+        """Per problem row, its row in fatrop's order."""
+        known = np.flatnonzero(self.origin >= 0)
+        where = np.zeros(int(self.origin.max()) + 1, dtype=int)
+        where[self.origin[known]] = known
+        return where.tolist()
 
     def back(self, fatrop_rows: np.ndarray) -> np.ndarray:
         """A vector over fatrop's rows back in the problem's order (the initial-state rows dropped)."""
-        known = self.origin >= 0
-        out = np.zeros(int(self.origin.max()) + 1)
-        out[self.origin[known]] = np.asarray(fatrop_rows)[known]
-        return out
+        return np.asarray(fatrop_rows)[self.positions()]
 
 
 def stage_order(problem) -> StageOrder:
@@ -74,7 +85,7 @@ def horizon_expressions(problem) -> tuple[ca.Function, StageOrder]:
     CasADi to differentiate itself (its virtual machine evaluates the derivatives)."""
     _stage_form(problem)
     order = stage_order(problem)
-    N, nx, nu, step, n_block = problem.N, problem.nx, problem.nu, problem.nx + problem.nu, problem.n_g_block
+    N, nx, nu, step = problem.N, problem.nx, problem.nu, problem.nx + problem.nu
     n_ref = problem.interval.size1_in(3)
     w, par = ca.SX.sym("x", problem.n_w), ca.SX.sym("p", n_ref + nx)
     refs, chi0 = par[:n_ref], par[n_ref:]
@@ -85,11 +96,8 @@ def horizon_expressions(problem) -> tuple[ca.Function, StageOrder]:
                                     problem.frame_weights[k])
         rows.append(g_k)
         costs.append(c_k)
-    g = ca.vertcat(*rows, w[:nx] - chi0)
-    initial = np.flatnonzero(order.origin < 0)
-    pick = order.origin.copy()
-    pick[initial] = N * n_block + np.arange(nx)
-    return ca.Function("nlp", [w, par], [sum(costs), g[pick.tolist()]], ["x", "p"], ["f", "g"]), order
+    g = ca.vertcat(*rows, w[:nx] - chi0)[order.stacked()]
+    return ca.Function("nlp", [w, par], [sum(costs), g], ["x", "p"], ["f", "g"]), order
 
 
 def _stage_form(problem) -> None:
@@ -102,27 +110,18 @@ def fatrop_functions(problem) -> tuple[list[ca.Function], StageOrder]:
     _stage_form(problem)
     order = stage_order(problem)
     base = {f.name(): f for f in build_nlp_functions(problem, "exact")}
-    N, nx, n_w = problem.N, problem.nx, problem.n_w
-    n_rows = N * problem.n_g_block
+    nx, n_w = problem.nx, problem.n_w
     n_ref = base["nlp"].size1_in(1)
     w, par = ca.MX.sym("x", n_w), ca.MX.sym("p", n_ref + nx)
     refs, chi0 = par[:n_ref], par[n_ref:]
-    # the rows of g, then the initial-state rows: fatrop's row i is row `pick[i]` of that stack
-    initial = np.flatnonzero(order.origin < 0)
-    pick = order.origin.copy()
-    pick[initial] = n_rows + np.arange(nx)
     f, g = base["nlp"](w, refs)
-    g_f = ca.vertcat(g, w[:nx] - chi0)[pick.tolist()]
+    g_f = ca.vertcat(g, w[:nx] - chi0)[order.stacked()]
     _, jac = base["nlp_jac_g"](w, refs)
-    J_f = ca.vertcat(jac, ca.horzcat(ca.MX.eye(nx), ca.MX(nx, n_w - nx)))[pick.tolist(), :]
+    J_f = ca.vertcat(jac, ca.horzcat(ca.MX.eye(nx), ca.MX(nx, n_w - nx)))[order.stacked(), :]
     _, grad_f = base["nlp_grad_f"](w, refs)
-    lam_f, lam_gf = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(pick))
-    # the problem's multipliers from fatrop's: row origin[i] takes lam_gf[i] (the initial rows are
-    # linear and add nothing to the Hessian)
-    where = np.zeros(n_rows, dtype=int)
-    known = np.flatnonzero(order.origin >= 0)
-    where[order.origin[known]] = known
-    lam_g = lam_gf[where.tolist()]
+    lam_f, lam_gf = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(order.origin))
+    # the problem's multipliers from fatrop's (the initial rows are linear: nothing in the Hessian)
+    lam_g = lam_gf[order.positions()]
     H = ca.triu2symm(base["nlp_hess_l"](w, refs, lam_f, lam_g))
     grad_lag = lam_f * grad_f + J_f.T @ lam_gf
     funcs = [
