@@ -32,13 +32,13 @@ def icub_settings():
 
 @pytest.fixture(scope="session")
 def icub(icub_settings):
-    from dcc_planner_ros.core.robot_model import RobotModel
+    from dcc_planner_ros.core.model.robot_model import RobotModel
     return RobotModel(icub_settings.robot)
 
 
 @pytest.fixture(scope="session")
 def icub_symbolic(icub):
-    from dcc_planner_ros.core.symbolic_model import SymbolicModel
+    from dcc_planner_ros.core.model.symbolic_model import SymbolicModel
     return SymbolicModel(icub)
 
 
@@ -47,7 +47,7 @@ def standing_references(icub):
     """References that keep the robot standing where it is at chi0, or move its CoM at `com_velocity`."""
     import numpy as np
 
-    from dcc_planner_ros.core.ocp import References
+    from dcc_planner_ros.core.problem.layout import References
 
     def make(problem, chi0, com_velocity=(0.0, 0.0, 0.0)):
         R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
@@ -62,5 +62,5 @@ def standing_references(icub):
 @pytest.fixture(scope="session")
 def icub_problem(icub, icub_settings, icub_symbolic):
     """The default iCub problem, built once (its compiled code is cached on disk)."""
-    from dcc_planner_ros.core.ocp import DCCProblem
+    from dcc_planner_ros.core.problem.ocp import DCCProblem
     return DCCProblem(icub, icub_settings, icub_symbolic)

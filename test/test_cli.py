@@ -64,13 +64,13 @@ def test_the_readme_synopses_are_the_parsers():
     block = readme.split("## The command line", 1)[1].split("```", 2)[1]
     synopses = {ln.split()[1]: ln for ln in block.splitlines() if ln.startswith("dcc-planner ")}
     parser = build_parser()
-    subs = next(a for a in parser._subparsers._group_actions).choices
+    subs = parser.subcommands
     ros = {"node", "mock-robot"}
     assert set(synopses) == set(subs) | ros
     for name, sub in subs.items():
         if name not in synopses:
             continue
-        options = {o for a in sub._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
+        options = {o for strings, _ in sub.options for o in strings if o.startswith("--") and o != "--help"}
         named = set(re.findall(r"--[a-z][a-z-]*", synopses[name])) - {"--ros-args"}
         assert named == options, (name, named ^ options)
 
@@ -81,14 +81,14 @@ def test_every_subcommand_has_help_that_names_each_of_its_options():
     from dcc_planner_ros.apps.cli import build_parser
 
     parser = build_parser()
-    subs = next(a for a in parser._subparsers._group_actions).choices
+    subs = parser.subcommands
     assert {"walk", "sim", "demo", "bench", "replay", "plans"} <= set(subs)
     for name, sub in subs.items():     # node and mock-robot take ROS's arguments, not this parser's
         out = run(name, "--help")
         assert out.returncode == 0, (name, out.stderr)
         assert f"usage: dcc-planner {name}" in out.stdout, name
-        for action in sub._actions:
-            for option in action.option_strings:
+        for strings, help_text in sub.options:
+            for option in strings:
                 assert option in out.stdout, (name, option)
-            if action.option_strings and "--help" not in action.option_strings:
-                assert action.help, f"{name} {action.option_strings[0]} has no description"
+            if strings and "--help" not in strings:
+                assert help_text, f"{name} {strings[0]} has no description"

@@ -12,12 +12,13 @@ points of the joints, test_kinematic_points.py asks the same of a whole foot.
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.complementarity import STATE_AT_INTERVAL_END
-from dcc_planner_ros.core.ocp import DCCProblem, References, Solution
-from dcc_planner_ros.core.receding_horizon import RecedingHorizonPlanner
-from dcc_planner_ros.core.contact_state import point_load_threshold
-from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary
-from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.problem.complementarity import STATE_AT_INTERVAL_END
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.problem.layout import References
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.model.contact_state import point_load_threshold
+from dcc_planner_ros.core.planning.plan_library import PLANS_DIR, PlanLibrary
+from dcc_planner_ros.core.planning.planner_state import standing_state
 
 LIFT = 0.01      # m, over one interval
 
@@ -34,8 +35,8 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
     assert f[2].min() > 10.0, "every point carries load standing"
     refs = References(centroid_target=X.get_np(chi, "p")[:2].mean(axis=1), foot_yaw=0.0,
                       com_velocity=np.zeros(3), travel_yaw=0.0, frame_rotation=np.eye(3))
-    n_comp = P.nc
-    ub = P.g_block_ub[P.g_slices["complementarity"]][:n_comp]
+    normal = P.rows.of("normal")               # one row per point (9), (14), (21)
+    ub = P.g_block_ub[normal]
 
     def comp_rows(point, unload):
         """The interval's normal-complementarity rows when `point` rises LIFT during it."""
@@ -52,8 +53,8 @@ def test_a_loaded_point_cannot_leave_the_ground_in_one_interval(icub, icub_setti
         p1 = X.get_np(x1, "p").copy()
         p1[2, point] += LIFT
         X.set_np(x1, "p", p1)
-        g, _ = P.interval(x0, u, x1, refs.vector(), P.frame_weights[-1])
-        return np.asarray(g).ravel()[P.g_slices["complementarity"]][:n_comp]
+        g, _ = P.interval(x0, u, x1, refs.vector(), P.knot_weights[-1])
+        return np.asarray(g).ravel()[normal]
 
     loaded = comp_rows(0, unload=False)
     assert loaded[0] > ub[0] + 1e-3, f"{kind}: a point carrying {f[2, 0]:.0f} N lifted {LIFT} m in one interval"
@@ -99,10 +100,10 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     p1, f1 = X.get_np(x1, "p"), X.get_np(x1, "f")
     phi0, phi1 = GAP_START[0] * GAP_START[1], p1[2, 0] * f1[2, 0]
     assert phi1 == pytest.approx(GAP_END[0] * GAP_END[1], rel=1e-9)
-    n_comp = P.nc * (2 if discretization == "both_ends" else 1)      # point 0's rows come first
-    g, _ = P.interval(chi, u, x1, refs.vector(), P.frame_weights[-1])
-    first = P.g_slices["complementarity"].start
-    g, ubs = np.asarray(g).ravel()[first:first + n_comp], P.g_block_ub[first:first + n_comp]
+    g, _ = P.interval(chi, u, x1, refs.vector(), P.knot_weights[-1])
+    point_rows = [P.rows.of("normal")[0]] + ([P.rows.of("normal_interval_end")[0]] if discretization == "both_ends"
+                                             else [])                   # point 0's rows (14)
+    g, ubs = np.asarray(g).ravel()[point_rows], P.g_block_ub[point_rows]
     row, ub = g[0], ubs[0]
     eps, K = settings.contact.dcc_epsilon, settings.contact.dcc_gain
     if discretization in ("rate", "both_ends"):
@@ -127,7 +128,7 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
     U.set_np(u1, "u_f", uf1)
     x2 = np.asarray(x1 + dt * np.asarray(P.dynamics(x1, u1)).ravel())
     assert abs(X.get_np(x2, "p")[2, 0]) < 1e-12 and abs(X.get_np(x2, "f")[2, 0]) < 1e-12
-    sol = Solution.unsolved(np.zeros(0), np.array([chi, x1, x2]), np.array([u, u1]), np.zeros(0), np.zeros(0), "test")
+    sol = P.plan(np.array([chi, x1, x2]), np.array([u, u1]))
     checked = RecedingHorizonPlanner(P).check(sol)
     if discretization == "rate":
         assert checked.max_complementarity_residual <= 1e-9, "the rate form admits the hop"
@@ -139,7 +140,7 @@ def test_dcc_difference_bounds_the_product_at_the_next_knot(icub, icub_settings,
 def test_dcc_difference_keeps_the_product_below_dt_eps():
     """Wherever the difference form holds, h n^T f at the next knot is at most (1 - K_bs dt) phi + dt eps,
     and so at most dt eps with the authors' K_bs dt = 2; the rate form, over the same Euler steps, is not."""
-    from dcc_planner_ros.core.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
+    from dcc_planner_ros.core.problem.complementarity import ComplementarityParameters, dcc_difference_residual, normal_residual
     prm = ComplementarityParameters()
     dt = 0.1
     rng = np.random.default_rng(7)
@@ -161,7 +162,7 @@ def test_dcc_difference_keeps_the_product_below_dt_eps():
 
 
 def test_the_plan_check_reads_between_knots(icub, icub_settings, icub_symbolic):
-    """The planner's check samples each interval (RecedingHorizonPlanner.between_knots): a point that
+    """The planner's check samples each interval (PlanChecker.between_knots): a point that
     lifts while its force falls carries h n^T f in the air between two knots where the product is
     zero, and a point that lands while its force already grows slides loaded before the knot at
     which it is down."""
@@ -185,16 +186,16 @@ def test_the_plan_check_reads_between_knots(icub, icub_settings, icub_symbolic):
     hop = np.array([chi, with_point(LIFT, 0.0, 0.0), chi])
     at_knots = max(float(np.max(P.points(x)[2] * X.get_np(x, "f")[2])) for x in hop[1:])
     assert at_knots < 1e-12
-    slip, product, sway = planner.between_knots(hop)
+    slip, product, sway = planner.checker.between_knots(hop)
     assert product == pytest.approx(0.25 * LIFT * f_load, rel=1e-9)      # h = LIFT/2, n^T f = f_load/2
     assert sway == pytest.approx(0.0, abs=1e-12)     # points that are states are on their line (38)
     # landing 5 mm up and 1 cm behind, unloaded, onto a knot where it carries 30 N: the last quarter
     # of the interval carries 22.5 N while it moves at 0.1 m/s
     landing = np.array([with_point(0.005, -0.01, 0.0), with_point(0.0, 0.0, 30.0), with_point(0.0, 0.0, 30.0)])
-    slip, _, _ = planner.between_knots(landing)
+    slip, _, _ = planner.checker.between_knots(landing)
     assert slip == pytest.approx(0.01 / P.dt, rel=1e-9)
     # at rest every point stays put and on the ground
-    assert planner.between_knots(np.array([chi, chi, chi])) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert planner.checker.between_knots(np.array([chi, chi, chi])) == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
 
 
 def test_points_from_the_joints_are_read_on_their_lines_and_the_sway_apart(icub_problem):
@@ -206,11 +207,51 @@ def test_points_from_the_joints_are_read_on_their_lines_and_the_sway_apart(icub_
     P = icub_problem
     planner = RecedingHorizonPlanner(P)
     entry = next(e for e in PlanLibrary(P, PLANS_DIR).entries if e.name == "left")
-    X, _ = P.unpack(entry.w)
-    slip, product, sway = planner.between_knots(X)
+    X = P.unpack(entry.w).X
+    slip, product, sway = planner.checker.between_knots(X)
     points, f_z = P.points(X), P.X.get_np(X, "f")[:, 2, :]
     loaded = np.maximum(f_z[:-1], f_z[1:]) > point_load_threshold(P.robot.mass, len(P.feet_index["left"]))
     speed = np.linalg.norm(np.diff(points[:, :2, :], axis=0), axis=1) / P.dt
     assert loaded.any() and slip == pytest.approx(float(speed[loaded].max()), rel=1e-9, abs=1e-12)
     assert product >= float(np.max(points[1:, 2, :] * f_z[1:])) - 1e-12
     assert 1e-6 < sway < 1e-3
+
+
+@pytest.mark.parametrize("kind, discretization", [("dcc", "invariant"), ("dcc", "rate"), ("dcc", "both_ends"),
+                                                  ("dcc", "difference"), ("hyperbolic", "rate"),
+                                                  ("classical", "rate")])
+def test_the_plan_checks_residual_is_the_nlps_normal_rows_the_invariant_ones_included(
+        icub, icub_settings, icub_symbolic, kind, discretization):
+    """The normal condition's discretisation is written once (complementarity.interval_normal_rows):
+    at a point off every bound, the numeric residual the plan check reads equals the NLP's rows
+    (normal, normal_interval_end, dcc_invariant) above their bounds, point by point, at an interval
+    inside the horizon and at the last, where DCC's invariant row holds for every variant of DCC."""
+    from dcc_planner_ros.core.problem.complementarity import ComplementarityParameters, interval_normal_residual
+    settings = icub_settings.replace(**{"contact.normal": kind, "contact.dcc_discretization": discretization,
+                                        "horizon.knots": 2, "solver.derivatives": "casadi"})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    rng = np.random.default_rng(3)
+    chi = standing_state(P)
+    x1 = chi.copy()
+    x1[P.X.slices["s"]] += 0.02 * rng.standard_normal(P.n)           # the feet move: heights, velocities
+    f = P.X.get_np(x1, "f") * rng.uniform(0.5, 1.5, (3, P.nc))
+    P.X.set_np(x1, "f", f)
+    u = np.zeros(P.nu)
+    P.U.set_np(u, "u_f", 50.0 * rng.standard_normal((3, P.nc)))
+    prm = ComplementarityParameters.from_settings(settings.contact)
+    refs = References(centroid_target=np.zeros(2), foot_yaw=0.0, com_velocity=np.zeros(3), travel_yaw=0.0,
+                      frame_rotation=np.eye(3)).vector()
+    p0, p1 = P.points(chi), P.points(x1)
+    v = P.point_velocities(np.array([chi, x1]), u[None, :])[0]
+    start = (p0[2], P.X.get_np(chi, "f")[2], v[2], P.U.get_np(u, "u_f")[2])
+    end = (p1[2], f[2], v[2], P.U.get_np(u, "u_f")[2])
+    names = ("normal", "normal_interval_end", "dcc_invariant")
+    for k, last in ((0, False), (1, True)):
+        g = np.asarray(P.interval(chi, u, x1, refs, P.knot_weights[k])[0]).ravel()
+        above = np.maximum(g - P.g_block_ub, 0.0)
+        rows = {name: above[P.rows.of(name)] for name in names if P.rows.of(name).size}
+        nlp = np.max(np.stack(list(rows.values())), axis=0)      # each term has one row per point
+        numeric = interval_normal_residual(kind, discretization, prm, P.dt, start, end, last=last)
+        np.testing.assert_allclose(numeric, nlp, rtol=1e-9, atol=1e-9)
+        assert nlp.max() > 0, "a point violates its rows: the comparison is not trivial"
+    assert ("dcc_invariant" in P.rows.terms) == (kind == "dcc" and discretization != "difference")

@@ -2,8 +2,13 @@
 whole-body controller (dcc_planner_ros/sim) import no ROS package at all (no rclpy, no message or
 interface package), and the applications that run without ROS (dcc_planner_ros/apps:
 walk, bench, replay, the toy) never import rclpy; only the adapters (dcc_planner_ros/ros) and the
-command line's node and demo subcommands speak DDS."""
+command line's node and demo subcommands speak DDS.
 
+The core is four rooms, each importing only the rooms before it: the model, the problem, the solvers,
+the planning policies. No two modules of the package import each other, directly or in a circle, and
+no module reads another's private attribute."""
+
+import ast
 import pkgutil
 import subprocess
 import sys
@@ -15,7 +20,13 @@ PACKAGE = Path(dcc_planner_ros.__file__).parent
 
 
 def _modules(layer: str) -> list[str]:
-    return [f"{layer}.{m.name}" for m in pkgutil.iter_modules([str(PACKAGE / layer)])]
+    """The modules of a layer, its sub-packages' included."""
+    return sorted(".".join(p.relative_to(PACKAGE).with_suffix("").parts) for p in (PACKAGE / layer).rglob("*.py")
+                  if p.name != "__init__.py")
+
+
+ROOMS = ("model", "problem", "solvers", "planning")
+"""The core's rooms, each importing only those before it (and core.settings)."""
 
 
 CORE = _modules("core")
@@ -36,7 +47,97 @@ def _imports_ros(modules: list[str], extra: str = "", only_rclpy: bool = False) 
 
 def test_the_package_is_its_layers():
     assert {m.name for m in pkgutil.iter_modules([str(PACKAGE)])} == {"core", "ros", "apps", "sim"}
-    assert {"core.ocp", "core.receding_horizon", "core.planning_core", "core.plan_data"} <= set(CORE)
+    assert {"core.problem.ocp", "core.planning.receding_horizon", "core.planning.planning_core",
+            "core.planning.plan_data"} <= set(CORE)
+
+
+def test_the_core_is_four_rooms():
+    assert {m.name for m in pkgutil.iter_modules([str(PACKAGE / "core")])} == {*ROOMS, "settings"}
+    assert {"core.model.robot_model", "core.problem.rows", "core.solvers.ipopt", "core.planning.warm_start",
+            "core.planning.cold_start", "core.planning.mode_search", "core.planning.plan_checks"} <= set(CORE)
+
+
+def _imports() -> dict[str, set[str]]:
+    """Each module of the package -> the package's modules it imports (at the top or in a function)."""
+    graph = {}
+    for path in PACKAGE.rglob("*.py"):
+        name = ".".join(path.relative_to(PACKAGE).with_suffix("").parts)
+        name = name.removesuffix(".__init__")
+        package = name.split(".")[:-1] if not path.name == "__init__.py" else name.split(".")
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package[:len(package) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                elif node.module and node.module.startswith("dcc_planner_ros."):
+                    target = node.module.removeprefix("dcc_planner_ros.")
+                else:
+                    continue
+                for alias in node.names:     # `from . import costs` imports a module
+                    sub = f"{target}.{alias.name}" if target else alias.name
+                    found.add(sub if (PACKAGE / (sub.replace(".", "/") + ".py")).exists() else target)
+        graph[name] = {m for m in found if m and m != name}
+    return graph
+
+
+def test_each_room_imports_only_the_rooms_before_it():
+    for module, imported in _imports().items():
+        parts = module.split(".")
+        if parts[0] != "core" or len(parts) < 3:
+            continue
+        room = ROOMS.index(parts[1])
+        for other in imported:
+            assert other.startswith("core."), (module, other)
+            other_room = other.split(".")[1]
+            assert other_room == "settings" or ROOMS.index(other_room) <= room, f"{module} imports {other}"
+
+
+def test_no_two_modules_import_each_other_directly_or_in_a_circle():
+    graph = _imports()
+    state: dict[str, int] = {}
+
+    def visit(module: str, path: list[str]) -> None:
+        state[module] = 1
+        for other in sorted(graph.get(module, ())):
+            if state.get(other) == 1:
+                raise AssertionError("import circle: " + " -> ".join(path[path.index(other):] + [other]))
+            if other not in state:
+                visit(other, path + [other])
+        state[module] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [module])
+
+
+def test_the_circle_check_sees_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}}
+    state: dict[str, int] = {}
+
+    def visit(module):
+        state[module] = 1
+        for other in graph[module]:
+            if state.get(other) == 1:
+                return True
+            if other not in state and visit(other):
+                return True
+        state[module] = 2
+        return False
+
+    assert visit("a")
+
+
+def test_no_module_reads_another_objects_private_attribute():
+    """``x._name`` only on ``self`` and ``cls``, in the package and its tests."""
+    found = []
+    for path in [*PACKAGE.rglob("*.py"), *(PACKAGE.parent / "test").rglob("*.py"),
+                 *(PACKAGE.parent / "msg_conversion").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__") \
+                    and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")):
+                found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+    assert not found, found
 
 
 def test_the_core_imports_no_ros_package():

@@ -72,10 +72,10 @@ def test_the_demo_counts_a_foot_in_the_air_as_not_settled(icub, icub_settings, i
     import dataclasses
 
     from dcc_planner_ros.apps.demo import _both_feet_down, _feet_and_mass
-    from dcc_planner_ros.core.ocp import DCCProblem
-    from dcc_planner_ros.core.contact_state import load_threshold
-    from dcc_planner_ros.core.plan_output import standing_plan
-    from dcc_planner_ros.core.planner_state import standing_state
+    from dcc_planner_ros.core.problem.ocp import DCCProblem
+    from dcc_planner_ros.core.model.contact_state import load_threshold
+    from dcc_planner_ros.core.planning.plan_output import standing_plan
+    from dcc_planner_ros.core.planning.planner_state import standing_state
     from msg_conversion.plan import contact_forces, contact_points
 
     problem = DCCProblem(icub, icub_settings, icub_symbolic)

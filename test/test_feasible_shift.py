@@ -10,24 +10,26 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.ocp import Solution
-from dcc_planner_ros.core.planner_state import standing_state
-from dcc_planner_ros.core.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.planning.planner_state import standing_state
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
 
 
 @pytest.fixture(scope="module")
 def swaying(icub_problem, standing_references):
-    """(problem, a converged plan from standing with the CoM asked to the left at 5 cm/s, its references)."""
+    """(planner, a converged plan from standing with the CoM asked to the left at 5 cm/s, its references)."""
+    planner = RecedingHorizonPlanner(icub_problem)
     chi0 = standing_state(icub_problem)
     refs = standing_references(icub_problem, chi0, com_velocity=(0.0, 0.05, 0.0))
-    sol = icub_problem.solve(chi0, refs)
+    sol = planner.solver.solve(chi0, refs)
     assert sol.success, sol.status
-    return icub_problem, sol, refs
+    return planner, sol, refs
 
 
 def test_the_held_tail_breaks_the_dynamics(swaying):
-    problem, sol, refs = swaying
-    X, U = problem.unpack(problem.shift(sol, 2)[0])
+    planner, sol, refs = swaying
+    problem = planner.problem
+    plan = problem.unpack(planner.warm_start.shift(sol, 2)[0])
+    X, U = plan.X, plan.U
     # the plan ends with the forces still changing: held, the tail's force-rate rows are off by dt u_f
     u_f = problem.U.get_np(sol.U[-1], "u_f")
     assert np.abs(u_f).max() > 1.0
@@ -36,19 +38,20 @@ def test_the_held_tail_breaks_the_dynamics(swaying):
 
 @pytest.mark.parametrize("knots", [1, 2, 3])   # 3: two tail pieces of solver.tail_knots
 def test_the_feasible_shift_meets_every_constraint_and_check(swaying, icub_settings, knots):
-    problem, sol, refs = swaying
-    w, lam_x, lam_g = problem.shift(sol, knots, refs)
-    X, U = problem.unpack(w)
+    planner, sol, refs = swaying
+    problem = planner.problem
+    w, lam_x, lam_g, tail = planner.warm_start.shift(sol, knots, refs)
+    plan = problem.unpack(w)
+    X, U = plan.X, plan.U
     tol = icub_settings.solver.constraint_tolerance
-    assert problem.last_shift["shift_held"] == 0      # every tail interval solved, none held
+    assert tail.held == 0      # every tail interval solved, none held
     # the knots kept are the plan's own, from `knots` on
     assert np.array_equal(X[:problem.N + 1 - knots], sol.X[knots:])
     assert np.array_equal(U[:problem.N - knots], sol.U[knots:])
     # every row of the problem holds on the shifted plan: dynamics (37)-(43), (44)-(47), (48)-(56), DCC (14)
     assert problem.violation(X, U, refs) <= tol
     # and the walk's independent checks, with numeric Pinocchio, at every knot
-    planner = RecedingHorizonPlanner(problem)
-    check = planner.check(Solution.unsolved(w, X, U, lam_g, lam_x, "shifted"))
+    check = planner.check(problem.plan(X, U))
     assert check.max_complementarity_residual <= tol
     assert check.max_com_consistency_error <= 1e-4
     assert check.max_contact_point_error <= 1e-4
@@ -66,25 +69,26 @@ def test_the_feasible_shift_meets_every_constraint_and_check(swaying, icub_setti
 
 def test_a_solve_records_the_feasible_shift_it_started_from(swaying):
     """The retry after a failed warm solve starts from the recorded start, with no second tail solve."""
-    problem, sol, refs = swaying
+    planner, sol, refs = swaying
+    problem = planner.problem
     chi = sol.X[2]
-    w0 = problem.shift(sol, 2, refs)[0].copy()
+    w0 = planner.warm_start.shift(sol, 2, refs)[0].copy()
     w0[:problem.nx] = chi
-    warm = problem.solve(chi, refs, guess=sol, shift_knots=2, budget=True)
-    assert warm.extra["shift_iterations"] > 0 and warm.extra["shift_held"] == 0
-    assert np.array_equal(warm.extra["start"], w0)
+    warm = planner.solver.solve(chi, refs, guess=sol, shift_knots=2, budget=True)
+    assert warm.report.tail.iterations > 0 and warm.report.tail.held == 0
+    assert np.array_equal(warm.report.start, w0)
 
 
 def test_a_checked_cycle_stops_at_a_feasible_iterate_that_passes_the_plan_checks(swaying, icub_settings):
     """solver.mode checked: Ipopt stops at the first iterate that meets every row and bound and that the
     walk's checks pass; that plan is physics by the same checks as a converged one, in no more
     iterations."""
-    problem, sol, refs = swaying
-    planner = RecedingHorizonPlanner(problem)
+    planner, sol, refs = swaying
+    problem = planner.problem
     chi = sol.X[2]
     faster = dataclasses.replace(refs, com_velocity=np.array([0.0, 0.1, 0.0]))     # work for the solve to do
-    converged = problem.solve(chi, faster, guess=sol, shift_knots=2, budget=True)
-    checked = problem.solve(chi, faster, guess=sol, shift_knots=2, budget=True, accept=planner.iterate_passes)
+    converged = planner.solver.solve(chi, faster, guess=sol, shift_knots=2, budget=True)
+    checked = planner.solver.solve(chi, faster, guess=sol, shift_knots=2, budget=True, accept=planner.iterate_passes)
     assert converged.success and converged.status.startswith("Solve")
     assert checked.success and checked.status == "Solved_To_Plan_Checks"
     assert checked.iterations <= converged.iterations
@@ -98,4 +102,4 @@ def test_a_checked_cycle_stops_at_a_feasible_iterate_that_passes_the_plan_checks
     m, g = problem.robot.mass, 9.81       # the plan still carries the weight at every knot (39)
     for x in checked.X:
         assert abs(problem.X.get_np(x, "f")[2].sum() - m * g) < 0.1 * m * g
-    assert problem.iterate_watch is None      # the watch is the one solve's only
+    assert planner.solver.ipopt.iterate_watch is None      # the watch is the one solve's only

@@ -14,9 +14,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.ocp import DCCProblem
-from dcc_planner_ros.core.planner_state import standing_forces, standing_state, state_from_configuration
-from dcc_planner_ros.core.symbolic_model import rotation_from_quat
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.planning.planner_state import standing_forces, standing_state, state_from_configuration
+from dcc_planner_ros.core.model.symbolic_model import rotation_from_quat
 
 LIFT = 0.01      # m
 
@@ -45,12 +45,13 @@ def base_velocity(P, chi, v_world):
 
 
 def rows(P, name, g):
+    """A row group of the interval's block (problem/rows.py)."""
     return np.asarray(g).ravel()[P.g_slices[name]]
 
 
 def planar_rows(P, g):
     """The feet's planar rows (3 per foot, left first): after the momentum (46) rows."""
-    return rows(P, "momentum", g)[3:]
+    return np.asarray(g).ravel()[P.rows.of("planar_dcc")]
 
 
 def lifted_left_foot(P, chi, lift=LIFT):
@@ -119,8 +120,8 @@ def test_equality_rows_have_full_rank_standing(icub, icub_settings, icub_symboli
         chi = standing_state(P)
         refs = standing_references(P, chi).vector()
         u, x1 = ca.SX.sym("u", P.nu), ca.SX.sym("x1", P.nx)
-        g = P.interval(chi, u, x1, refs, P.frame_weights[0])[0]
-        n_eq = P.g_slices["momentum"].stop
+        g = P.interval(chi, u, x1, refs, P.knot_weights[0])[0]
+        n_eq = P.g_slices["interval_equalities"].stop
         J = ca.Function("J", [u, x1], [ca.jacobian(g[:n_eq], ca.vertcat(u, x1))])(np.zeros(P.nu), chi)
         smallest[name] = np.linalg.svd(np.asarray(J), compute_uv=False).min()
     assert smallest["states"] < 1e-9, smallest
@@ -132,13 +133,13 @@ def test_a_loaded_foot_cannot_slide(kinematic, standing_references):
     chi = standing_state(P)
     refs = standing_references(P, chi).vector()
     u = np.zeros(P.nu)
-    still = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.frame_weights[0])[0])
+    still = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.knot_weights[0])[0])
     assert np.abs(still).max() < 1e-12
     # the whole robot moving forward at 0.1 m/s, joints still: both loaded feet slide
     P.U.set_np(u, "v_B", base_velocity(P, chi, [0.1, 0.0, 0.0]))
     for u_foot in (np.zeros((3, 2)), np.full((3, 2), 2.0)):      # whatever the twist control (50)
         P.U.set_np(u, "u_foot", u_foot)
-        g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.frame_weights[0])[0])
+        g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.knot_weights[0])[0])
         assert g[[0, 3]] == pytest.approx([0.1, 0.1], abs=1e-9), "the planar rows see the slide"
 
 
@@ -156,7 +157,7 @@ def test_an_unloaded_foot_can_lift_and_move_a_loaded_one_cannot_lift(kinematic, 
     comp_ub = P.g_block_ub[P.g_slices["complementarity"]]
 
     def comp(start):
-        return rows(P, "complementarity", P.interval(start, u, lifted, refs, P.frame_weights[0])[0]) - comp_ub
+        return rows(P, "complementarity", P.interval(start, u, lifted, refs, P.knot_weights[0])[0]) - comp_ub
 
     unloaded_start = chi.copy()
     X.set_np(unloaded_start, "f", X.get_np(lifted, "f"))
@@ -169,7 +170,7 @@ def test_an_unloaded_foot_can_lift_and_move_a_loaded_one_cannot_lift(kinematic, 
     U.set_np(u, "v_B", base_velocity(P, lifted, [0.05, 0.0, 0.0]))
     gate = np.tanh(P.settings.contact.planar_scaling * LIFT)
     U.set_np(u, "u_foot", np.array([[0.05 / gate, 0.0, 0.0], [0.0, 0.0, 0.0]]).T)
-    g = planar_rows(P, P.interval(lifted, u, euler(P, lifted, u), refs, P.frame_weights[0])[0])
+    g = planar_rows(P, P.interval(lifted, u, euler(P, lifted, u), refs, P.knot_weights[0])[0])
     assert np.abs(g[:3]).max() < 1e-5, "the lifted foot slides under its twist control"
     assert 0.05 / gate <= P.u_ub[U.slices["u_foot"]][0]
     assert g[3] == pytest.approx(0.05, abs=1e-9), "the loaded right foot still may not"
@@ -194,7 +195,7 @@ def test_the_sliding_gate_lets_an_unloaded_foot_slide_and_no_loaded_one(kinemati
     U.set_np(u, "u_foot", np.array([[0.1 / slide, 0.0, 0.0], [2.0, 0.0, 0.0]]).T)
     for gate, (g_left, g_right) in ((slide, (0.0, 0.1)), (0.0, (0.1, 0.1))):
         refs = dataclasses.replace(standing_references(P, chi), slide=(gate, 0.0), slide_load=14.0).vector()
-        g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.frame_weights[0])[0])
+        g = planar_rows(P, P.interval(chi, u, euler(P, chi, u), refs, P.knot_weights[0])[0])
         assert g[[0, 3]] == pytest.approx([g_left, g_right], abs=1e-6), f"slide {gate}"
 
 
@@ -221,7 +222,7 @@ def test_a_foot_landing_within_an_interval_may_not_slide_while_it_lands(icub, ic
         u = np.zeros(P.nu)
         U.set_np(u, "u_foot", np.array([[speed / gate, 0.0, 0.0], [0.0, 0.0, 0.0]]).T)
         assert speed / gate <= P.u_ub[U.slices["u_foot"]][0]
-        g = planar_rows(P, P.interval(lifted, u, landed, refs, P.frame_weights[0])[0])
+        g = planar_rows(P, P.interval(lifted, u, landed, refs, P.knot_weights[0])[0])
         if slides:
             assert abs(g[0]) < 1e-3 * speed, "read at the start, the landing foot's twist is allowed"
         else:
@@ -255,7 +256,7 @@ def test_a_foot_rolling_onto_its_toes_may_pivot_about_them_not_slide_them(icub, 
         p0, p1 = P.points(chi)[:, left], P.points(rolled)[:, left]
         assert np.abs(p1[:, front] - p0[:, front]).max() < 1e-6, "the toes stay put"
         assert p1[2].max() > 0.02, "the heel is up"
-        g = planar_rows(P, P.interval(chi, np.zeros(P.nu), rolled, refs, P.frame_weights[0])[0])
+        g = planar_rows(P, P.interval(chi, np.zeros(P.nu), rolled, refs, P.knot_weights[0])[0])
         centroid_speed = np.linalg.norm((p1[:2] - p0[:2]).mean(axis=1)) / P.dt
         if holds_toes:
             assert np.abs(g[:2]).max() < 1e-4 * centroid_speed, "the toes are held, and they do not move"

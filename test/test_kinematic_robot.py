@@ -4,9 +4,9 @@ of (41)-(43), and a base twist turned into the quaternion rate (36) takes."""
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.kinematic_robot import KinematicRobot, quaternion_rate
-from dcc_planner_ros.core.receding_horizon import yaw_of
-from dcc_planner_ros.core.robot_model import quat_rate_map, rotation_from_quat
+from dcc_planner_ros.core.model.kinematic_robot import KinematicRobot, quaternion_rate
+from dcc_planner_ros.core.planning.references import yaw_of
+from dcc_planner_ros.core.model.robot_model import quat_rate_map, rotation_from_quat
 
 
 def test_the_quaternion_rate_of_a_twist_gives_the_twist_back():

@@ -1,15 +1,17 @@
-"""The lift-off continuation's parts (RecedingHorizonPlanner.lift_off): which foot of a plan it lifts
+"""The lift-off continuation's parts (ModeSearch.lift_off): which foot of a plan it lifts
 and from which knot, and the bound it solves with. Its solves are measured in walks (docs/design.md,
 "TALOS's first step"); here, the rules that pick them."""
 
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.contact_state import GROUND_HEIGHT
-from dcc_planner_ros.core.ocp import Solution
-from dcc_planner_ros.core.planner_state import standing_state
-from dcc_planner_ros.core.receding_horizon import LIFT_OFF_SHARE, RecedingHorizonPlanner
-from dcc_planner_ros.core.robot_model import GRAVITY
+from dcc_planner_ros.core.model.contact_state import GROUND_HEIGHT
+from dcc_planner_ros.core.planning.horizon_solve import HorizonSolver
+from dcc_planner_ros.core.solvers.solution import Solution
+from dcc_planner_ros.core.planning.planner_state import standing_state
+from dcc_planner_ros.core.planning.mode_search import LIFT_OFF_SHARE
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.model.robot_model import GRAVITY
 
 
 def plan_with_loads(P, left_share):
@@ -25,7 +27,7 @@ def plan_with_loads(P, left_share):
             f[2, idx] = part * weight / len(idx)
         P.X.set_np(X[k], "f", f)
     U = np.zeros((P.N, P.nu))
-    return chi, Solution.unsolved(P.pack(X, U), X, U, np.zeros(P.lbg.shape), np.zeros(P.n_w), "test plan")
+    return chi, Solution.unsolved(P.plan(X, U), np.zeros(P.lbg.shape), np.zeros(P.n_w), "test plan")
 
 
 def test_the_foot_a_plan_unloads_on_the_ground_is_lifted_from_where_its_load_falls_under_the_share(icub_problem):
@@ -33,12 +35,12 @@ def test_the_foot_a_plan_unloads_on_the_ground_is_lifted_from_where_its_load_fal
     planner = RecedingHorizonPlanner(P)
     shares = np.linspace(0.5, 0.02, P.N + 1)          # the left foot unloading along the horizon
     _, sol = plan_with_loads(P, shares)
-    foot, first = planner.lift_off_foot(sol)
+    foot, first = planner.mode_search.lift_off_foot(sol)
     assert foot == "left"
     assert shares[first] < LIFT_OFF_SHARE <= shares[first - 1]
     # a foot that keeps more than the share is not a lift-off the plan began
     _, sol = plan_with_loads(P, np.full(P.N + 1, 0.5))
-    assert planner.lift_off_foot(sol) is None
+    assert planner.mode_search.lift_off_foot(sol) is None
 
 
 def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(icub_problem):
@@ -48,15 +50,15 @@ def test_a_plan_that_takes_no_step_has_both_feet_grounded_whatever_their_loads(i
     planner = RecedingHorizonPlanner(P)
     weight = -P.robot.mass * GRAVITY[2]
     _, sol = plan_with_loads(P, np.full(P.N + 1, 0.3))
-    grounded = sorted(planner.grounded_feet(sol))
+    grounded = sorted(planner.mode_search.grounded_feet(sol))
     assert [foot for _, foot, _ in grounded] == ["left", "right"]
     assert grounded[0][0] == pytest.approx(0.3 * weight, rel=1e-2) and grounded[0][2] == 1
     assert grounded[1][0] == pytest.approx(0.7 * weight, rel=1e-2)
-    assert planner.grounded_feet(sol, LIFT_OFF_SHARE) == []     # neither is a lift-off the plan began
-    assert planner.lift_off_foot(sol) is None
+    assert planner.mode_search.grounded_feet(sol, LIFT_OFF_SHARE) == []     # neither is a lift-off the plan began
+    assert planner.mode_search.lift_off_foot(sol) is None
     chi, _ = plan_with_loads(P, np.full(P.N + 1, 0.3))
     with pytest.raises(ValueError, match="left foot"):      # a chosen foot needs its first knot
-        planner.lift_off(chi, None, sol, budget=False, foot="left")
+        planner.mode_search.lift_off(chi, None, sol, budget=False, foot="left")
 
 
 def test_the_late_lift_off_is_the_foot_less_loaded_at_the_horizons_end_when_none_unloads_under_the_share(
@@ -65,21 +67,21 @@ def test_the_late_lift_off_is_the_foot_less_loaded_at_the_horizons_end_when_none
     # load falling from 160 to 65 N (docs/design.md, "The trailing foot's last step")
     late = icub_problem
     planner = RecedingHorizonPlanner(late)
-    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 0})
-    assert planner.late_lift_off_foot(plan_with_loads(late, np.full(late.N + 1, 0.5))[1]) is None  # off
+    planner.mode_search.settings = planner.mode_search.settings.replace(**{"mode_search.late_lift_off": 0})
+    assert planner.mode_search.late_lift_off_foot(plan_with_loads(late, np.full(late.N + 1, 0.5))[1]) is None  # off
     # the rule reads the planner's settings only (no problem is rebuilt for an option of the search)
-    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 4})
+    planner.mode_search.settings = planner.mode_search.settings.replace(**{"mode_search.late_lift_off": 4})
     _, sol = plan_with_loads(late, np.linspace(0.4, 0.7, late.N + 1))    # the right foot unloading to 0.3
-    assert planner.lift_off_foot(sol) is None
-    assert planner.late_lift_off_foot(sol) == ("right", late.N - 4)
+    assert planner.mode_search.lift_off_foot(sol) is None
+    assert planner.mode_search.late_lift_off_foot(sol) == ("right", late.N - 4)
     # a lift-off the plan began comes first (lift_off_foot); so does a foot the plan lifts
     _, sol = plan_with_loads(late, np.linspace(0.5, 0.02, late.N + 1))
-    assert planner.late_lift_off_foot(sol) is None
+    assert planner.mode_search.late_lift_off_foot(sol) is None
     X = sol.X.copy()
     p_B = late.X.get_np(X[5], "p_B").copy()
     late.X.set_np(X[5], "p_B", p_B + [0.0, 0.0, 2 * GROUND_HEIGHT])
-    lifted = Solution.unsolved(late.pack(X, sol.U), X, sol.U, sol.lam_g, sol.lam_x, "test plan")
-    assert planner.late_lift_off_foot(lifted) is None
+    lifted = Solution.unsolved(late.plan(X, sol.U), sol.lam_g, sol.lam_x, "test plan")
+    assert planner.mode_search.late_lift_off_foot(lifted) is None
 
 
 def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_problem):
@@ -90,16 +92,17 @@ def test_a_foot_that_leaves_the_ground_in_the_plan_is_not_lifted_again(icub_prob
     p_B = P.X.get_np(X[5], "p_B").copy()
     P.X.set_np(X[5], "p_B", p_B + [0.0, 0.0, 2 * GROUND_HEIGHT])     # both feet up at one knot
     assert P.points(X)[5, 2].min() >= GROUND_HEIGHT
-    lifted = Solution.unsolved(P.pack(X, sol.U), X, sol.U, sol.lam_g, sol.lam_x, "test plan")
-    assert planner.lift_off_foot(lifted) is None
+    lifted = Solution.unsolved(P.plan(X, sol.U), sol.lam_g, sol.lam_x, "test plan")
+    assert planner.mode_search.lift_off_foot(lifted) is None
 
 
 def test_the_continuation_bounds_only_that_foots_normal_forces_from_its_knot(icub_problem, standing_references):
     P = icub_problem
     chi = standing_state(P)
     refs = standing_references(P, chi)
-    free = P.solve_arguments(chi, refs)
-    bounded = P.solve_arguments(chi, refs, unloaded={"left": 4})
+    solver = HorizonSolver(P)
+    free, _ = solver.arguments(chi, refs)
+    bounded, _ = solver.arguments(chi, refs, unloaded={"left": 4})
     step = P.nx + P.nu
     f = P.X.slices["f"]
     fz = [f.start + 3 * i + 2 for i in range(P.nc)]
@@ -113,18 +116,18 @@ def test_the_continuation_bounds_only_that_foots_normal_forces_from_its_knot(icu
     assert len(changed) == len(left) * (P.N + 1 - 4)
     assert np.array_equal(bounded["lbx"], free["lbx"])
     # the first knot (76) stays fixed to the state, whatever the knot asked
-    at_zero = P.solve_arguments(chi, refs, unloaded={"left": 0})
+    at_zero, _ = solver.arguments(chi, refs, unloaded={"left": 0})
     assert np.array_equal(at_zero["ubx"][:P.nx], free["ubx"][:P.nx])
     assert at_zero["ubx"][step + left[0]] == pytest.approx(0.0)
 
 
 def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub_settings, icub_symbolic):
-    """The mode search's order (RecedingHorizonPlanner._mode_search) on a plan whose left foot unloads on
+    """The mode search's order (ModeSearch.search) on a plan whose left foot unloads on
     the ground: the lift-off first, then the sliding gates; on a plan with both feet loaded, the
     sliding gates at once, or the late lift-off first when it is on (the default). Real Ipopt
     solves, each stopped by a budget of a tenth of a second, so neither plan is kept: what is tested
     is which seed each search solves."""
-    from dcc_planner_ros.core.ocp import DCCProblem
+    from dcc_planner_ros.core.problem.ocp import DCCProblem
     settings = icub_settings.replace(**{"solver.warm_max_cpu_time": 0.1, "solver.plan_library": "",
                                         "mode_search.library_seed": False, "mode_search.late_lift_off": 0})
     P = DCCProblem(icub, settings, icub_symbolic)
@@ -132,28 +135,28 @@ def test_a_stalls_first_search_is_the_lift_off_then_the_seeds_in_turn(icub, icub
     chi, sol = plan_with_loads(P, np.linspace(0.5, 0.02, P.N + 1))
     refs = planner.references(chi, planner_goal(planner, chi))
     first, second = [], []
-    kept = planner._mode_search(chi, refs, sol, first)
+    kept = planner.mode_search.search(chi, refs, sol, first)
     assert first[0].startswith("mode search, left foot lift-off from knot") and kept is sol
-    assert kept.extra["mode_search"]["kept"] is None
-    planner._mode_search(chi, refs, sol, second)
+    assert kept.report.mode_search.kept is None
+    planner.mode_search.search(chi, refs, sol, second)
     assert second[0].startswith("mode search, ") and "lift-off" not in second[0] and "foot" in second[0]
     # both feet loaded: no lift-off, the sliding gate of the less loaded foot at once
     planner.reset()
     chi, standing = plan_with_loads(P, np.full(P.N + 1, 0.5))
     attempts = []
-    planner._mode_search(chi, refs, standing, attempts)
+    planner.mode_search.search(chi, refs, standing, attempts)
     assert "lift-off" not in attempts[0] and attempts[0].startswith("mode search, ")
     # with the late lift-off on, a stall with both feet loaded first lifts the foot less loaded at the
     # horizon's end (equal here: the left) from late_lift_off knots before it
     planner.reset()
-    planner.settings = planner.settings.replace(**{"mode_search.late_lift_off": 4})
+    planner.mode_search.settings = planner.mode_search.settings.replace(**{"mode_search.late_lift_off": 4})
     attempts = []
-    planner._mode_search(chi, refs, standing, attempts)
+    planner.mode_search.search(chi, refs, standing, attempts)
     assert attempts[0].startswith(f"mode search, left foot lift-off from knot {P.N - 4}")
 
 
 def planner_goal(planner, chi):
     """A goal 0.3 m to the left of the robot's feet."""
-    from dcc_planner_ros.core.receding_horizon import Goal
-    c = planner.centroid(chi)
+    from dcc_planner_ros.core.planning.references import Goal
+    c = planner.reference_policy.centroid(chi)
     return Goal(c[0], c[1] + 0.3, 0.0)

@@ -4,12 +4,13 @@ robot's reflected kinematics, and the image of a shipped plan is a plan of the s
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.mirror import M, Mirror
-from dcc_planner_ros.core.ocp import DCCProblem
-from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary
-from dcc_planner_ros.core.planner_state import standing_state, state_from_configuration
-from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner
-from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.planning.mirror import M, Mirror
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.planning.plan_library import PLANS_DIR, PlanLibrary
+from dcc_planner_ros.core.planning.planner_state import standing_state, state_from_configuration
+from dcc_planner_ros.core.planning.references import Goal
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.model.robot_model import RobotModel
 from dcc_planner_ros.core.settings import load_robot_settings
 
 
@@ -56,20 +57,22 @@ def test_the_image_of_the_shipped_left_plan_is_a_plan_towards_the_right(icub_pro
     chi = standing_state(P)
     refs = planner.references(chi, Goal(0.0, 1.0, 0.0), first=True)
     assert refs.vector()[:9] == pytest.approx(entry.references[:9], abs=1e-9)
-    X, U = P.unpack(entry.w)
-    Xm, Um = P.unpack(mirror.plan(entry.w))
+    plan = P.unpack(entry.w)
+    X, U = plan.X, plan.U
+    image = P.unpack(mirror.plan(entry.w))
+    Xm, Um = image.X, image.U
     refs_m = mirror.references(refs)
 
     def cost(X, U, refs):
-        return sum(float(np.sum(P.cost_terms(X[k], U[k], X[k + 1], refs.vector(), P.frame_weights[k])))
+        return sum(float(np.sum(P.cost_terms(X[k], U[k], X[k + 1], refs.vector(), P.knot_weights[k])))
                    for k in range(P.N))
 
     # every row holds to 2e-3 (the plan itself: 1.6e-9; DCC's h n^T f rows read the URDF's micrometre
     # asymmetry under 100 N) but the angular momentum's (46), to 0.05 kg m^2/s in the swing: iCub's URDF
     # gives its legs' links inertias that are not quite mirror images
-    angular = np.arange(P.g_slices["momentum"].start, P.g_slices["momentum"].start + 3)
+    angular = P.rows.of("centroidal_momentum")
     for k in range(P.N):
-        g = np.asarray(P.interval(Xm[k], Um[k], Xm[k + 1], refs_m.vector(), P.frame_weights[k])[0]).ravel()
+        g = np.asarray(P.interval(Xm[k], Um[k], Xm[k + 1], refs_m.vector(), P.knot_weights[k])[0]).ravel()
         over = np.maximum(P.g_block_lb - g, 0) + np.maximum(g - P.g_block_ub, 0)
         assert np.delete(over, angular).max() <= 2e-3, f"knot {k}"
         assert over[angular].max() <= 0.05, f"knot {k}"

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 
 from dcc_planner_ros.ros.node import PlannerNode
 from dcc_planner_ros.ros.node_topics import OUTPUT_TOPICS
-from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.model.robot_model import RobotModel
 from dcc_planner_ros.core.settings import Settings
 from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, stamp_to_ns
 

@@ -6,8 +6,13 @@ numpy and Pinocchio, and each cost's gradient and each constraint group's Jacobi
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.ocp import N_REFERENCE, DCCProblem, References
-from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.problem.layout import N_REFERENCE, References
+
+from dcc_planner_ros.core.planning.horizon_solve import HorizonSolver
+from dcc_planner_ros.core.planning.planner_state import knot_bounds_at
+from dcc_planner_ros.core.problem.ocp import CHEAP_TERMS, WHOLE_MOTION_TERMS, DCCProblem
+from dcc_planner_ros.core.problem.rows import GROUPS
+from dcc_planner_ros.core.planning.planner_state import standing_state
 
 STEP = 1e-6
 
@@ -34,7 +39,7 @@ def point(problem, icub):
     R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
     refs = References(centroid_target=np.array([0.4, -0.1]), foot_yaw=0.3, com_velocity=np.array([0.2, 0.05, 0.0]),
                       travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]), finish=0.4)
-    kw = P.frame_weights[-1].copy()
+    kw = P.knot_weights[-1].copy()
     kw[3:5] = (2e4, 3e4)    # the terminal CoM target's and support's weights (parameters; 0 in the config)
     return chi, u, chi1, refs.vector(), kw
 
@@ -112,7 +117,7 @@ def test_cost_gradient_matches_finite_differences(problem, point, name):
     assert np.abs(grad).max() > 0, name
 
 
-@pytest.mark.parametrize("name", ["defect", "kinematics", "momentum", "ineq", "complementarity"])
+@pytest.mark.parametrize("name", GROUPS)
 def test_constraint_jacobian_matches_finite_differences(problem, point, name):
     """Each row group of an interval (ocp.DCCProblem.constraints) at the same point: its rows are
     the interval's, and its Jacobian in (chi_k, U_k, chi_k+1) is the central finite difference's."""
@@ -144,7 +149,7 @@ def test_feet_distance_bound_falls_as_the_feet_turn_apart(icub, icub_settings, i
                                         "limits.min_feet_distance_turned": d_turned,
                                         "limits.feet_turn_scale": scale})
     P = DCCProblem(icub, settings, icub_symbolic)
-    row = P.g_slices["ineq"].start + P.nc               # (53), after the friction cones (49)
+    row = P.rows.of("feet_distance")[0]                                  # (53)
     assert P.g_block_lb[row] == pytest.approx(d_turned)
     hip_yaw = P.X.slices["s"].start + list(settings.robot.joints).index("l_hip_yaw")
     left = [i for i, cp in enumerate(icub.contact_points) if cp.foot == "left"]
@@ -161,9 +166,9 @@ def test_feet_distance_bound_falls_as_the_feet_turn_apart(icub, icub_settings, i
         cos_turn = float(R_left[:, 0] @ R_right[:, 0])
         d_min = d_turned + (d_par - d_turned) * np.exp(-(1 - cos_turn) / (1 - np.cos(scale)))
         # the knot rows read the interval's end (here the same state); they read no reference
-        g = np.asarray(P.constraints["ineq"](chi, np.zeros(P.nu), chi, np.zeros(N_REFERENCE),
-                                             P.frame_weights[0])).ravel()
-        assert g[P.nc] == pytest.approx(lateral - (d_min - d_turned), abs=1e-12)
+        g = np.asarray(P.constraint_terms["feet_distance"](chi, np.zeros(P.nu), chi, np.zeros(N_REFERENCE),
+                                                          P.knot_weights[0])).ravel()
+        assert g[0] == pytest.approx(lateral - (d_min - d_turned), abs=1e-12)
         bounds.append(d_min)
     assert bounds[0] == pytest.approx(d_par, abs=1e-6)                       # parallel: d_min
     assert bounds[2] == pytest.approx(d_turned + (d_par - d_turned) / np.e, abs=2e-3)   # at the scale (hip yaw ~ sole yaw)
@@ -173,7 +178,7 @@ def test_feet_distance_bound_falls_as_the_feet_turn_apart(icub, icub_settings, i
 
 def test_a_knot_inequality_the_initial_state_violates_is_widened_to_it(icub, icub_settings, icub_symbolic,
                                                                       standing_references):
-    """DCCProblem.knot_bounds_at: standing with the feet 0.136 m apart against a d_min of 0.2 m, (53)'s
+    """planner_state.knot_bounds_at: standing with the feet 0.136 m apart against a d_min of 0.2 m, (53)'s
     rows are bounded below by the state's own value in every interval, and no other row moves; the
     standing problem then converges, its forces balancing gravity; with the feet far enough apart
     the bounds are the problem's."""
@@ -182,21 +187,21 @@ def test_a_knot_inequality_the_initial_state_violates_is_widened_to_it(icub, icu
     P = DCCProblem(icub, settings, icub_symbolic)
     chi = standing_state(P)
     refs = standing_references(P, chi)
-    lbg, ubg = P.knot_bounds_at(chi, refs)
-    row = P.g_slices["ineq"].start + P.nc
+    lbg, ubg = knot_bounds_at(P, chi, refs)
+    row = P.rows.of("feet_distance")[0]                                    # (53)
     points = P.points(chi[None, :])[0]
     lateral = points[1, P.feet_index["left"]].mean() - points[1, P.feet_index["right"]].mean()
     for k in range(P.N):
         assert lbg[k * P.n_g_block + row] == pytest.approx(lateral - 1e-6, abs=1e-9)
     moved = np.nonzero(lbg != P.lbg)[0]
     assert set(moved) == {k * P.n_g_block + row for k in range(P.N)} and np.array_equal(ubg, P.ubg)
-    sol = P.solve(chi, refs, warm=False)
+    sol = HorizonSolver(P).solve(chi, refs, warm=False)
     assert sol.success, sol.status
     f = P.X.get_np(sol.X[-1], "f")
     assert f.sum(axis=1) == pytest.approx(-P.robot.mass * np.array([0, 0, -9.81]), abs=1e-3 * P.robot.mass * 9.81)
     default = DCCProblem(icub, icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi"}),
                          icub_symbolic)
-    lbg, ubg = default.knot_bounds_at(standing_state(default), refs)
+    lbg, ubg = knot_bounds_at(default, standing_state(default), refs)
     assert lbg is default.lbg and ubg is default.ubg
 
 
@@ -224,17 +229,64 @@ def test_a_first_knot_the_state_fixes_past_a_bound_widens_it(icub, icub_settings
     refs = standing_references(P, chi)
     h_first = P.X.get_np(chi + P.dt * np.asarray(P.dynamics(chi, np.zeros(P.nu))).ravel(), "h")
     assert h[3] <= bound < h_first[3]                       # the state meets (56), its first knot cannot
-    lbg, ubg = P.knot_bounds_at(chi, refs)
-    row = P.g_slices["ineq"].start + P.nc + 3               # (56), about x
+    lbg, ubg = knot_bounds_at(P, chi, refs)
+    row = P.rows.of("angular_momentum")[0]               # (56), about x
     for k in range(P.N):
         assert ubg[k * P.n_g_block + row] == pytest.approx(h_first[3] + 1e-6, abs=1e-9)
     moved = np.nonzero(ubg != P.ubg)[0]
     assert set(moved) == {k * P.n_g_block + row for k in range(P.N)} and np.array_equal(lbg, P.lbg)
-    sol = P.solve(chi, refs, warm=False)
+    solver = HorizonSolver(P)
+    sol = solver.solve(chi, refs, warm=False)
     assert sol.success, sol.status
     assert P.X.get_np(sol.X[1], "h")[3] == pytest.approx(h_first[3], abs=1e-6)   # (37) at the first knot
-    args = {**P.solve_arguments(chi, refs), "lbg": P.lbg, "ubg": P.ubg}       # the problem's own bounds
-    solver = P.nlp_solver(False, False)
-    solver(**args)
-    assert solver.stats()["return_status"] == "Infeasible_Problem_Detected"
+    args = {**solver.arguments(chi, refs)[0], "lbg": P.lbg, "ubg": P.ubg}       # the problem's own bounds
+    ipopt = solver.ipopt.nlp_solver(False, False)
+    ipopt(**args)
+    assert ipopt.stats()["return_status"] == "Infeasible_Problem_Detected"
     assert np.all(np.abs(P.X.get_np(sol.X[-1], "h")[3:]) <= ubg[row] + 1e-6)
+
+
+def test_every_row_of_the_block_is_one_named_term_and_the_derived_rows_follow_the_names(problem, point):
+    """The block's rows by name (problem/rows.py): every row belongs to exactly one term, each term's
+    function gives the block's rows at its indices, the groups are contiguous in the report's order,
+    and the bounds, the cheap rows and the whole-motion rows are the named terms' own."""
+    P = problem
+    g = np.asarray(P.interval(*point)[0]).ravel()
+    owned = np.concatenate([P.rows.of(name) for name in P.rows.names()])
+    assert sorted(owned.tolist()) == list(range(P.n_g_block))
+    for name in P.rows.names():
+        np.testing.assert_array_equal(np.asarray(P.constraint_terms[name](*point)).ravel(), g[P.rows.of(name)])
+    groups = list(P.g_slices.values())
+    assert [s.start for s in groups] == sorted(s.start for s in groups) and groups[-1].stop == P.n_g_block
+    assert list(P.g_slices) == [name for name in GROUPS if name in P.g_slices]
+    # the bounds: equalities at zero, the cone and heights at zero from below, complementarity <= 0
+    for name in ("dynamics", "com", "unit_quaternion", "centroidal_momentum"):
+        assert np.all(P.g_block_lb[P.rows.of(name)] == 0) and np.all(P.g_block_ub[P.rows.of(name)] == 0)
+    comp = P.rows.of("normal", "dcc_invariant")
+    assert np.all(P.g_block_ub[comp] == 0) and np.all(np.isinf(P.g_block_lb[comp]))
+    assert P.g_block_lb[P.rows.of("com_height")][0] == P.settings.limits.min_com_height      # (55)
+    # one friction cone (49) and one normal row per contact point
+    assert len(P.rows.of("friction_cone")) == len(P.rows.of("normal")) == P.nc
+    np.testing.assert_array_equal(P.cheap_rows, P.rows.of(*CHEAP_TERMS))
+    assert set(P.rows.of(*WHOLE_MOTION_TERMS)) <= set(range(P.g_slices["knot_inequalities"].start,
+                                                         P.g_slices["knot_inequalities"].stop))
+
+
+def test_a_plan_is_the_decision_vector_by_name_and_shifts_by_whole_knots(problem):
+    """problem/plan.py: w unpacks into the states at N+1 knots and the controls on N intervals, each
+    block by its layout's name; packed again it is w; shifted by k it is the plan from knot k on with
+    the last knot and control held."""
+    P = problem
+    w = np.arange(P.n_w, dtype=float)
+    plan = P.unpack(w)
+    assert plan.X.shape == (P.N + 1, P.nx) and plan.U.shape == (P.N, P.nu) and plan.knots == P.N
+    np.testing.assert_array_equal(plan.vector(), w)
+    np.testing.assert_array_equal(P.pack(plan.X, plan.U), w)
+    step = P.nx + P.nu
+    com = P.X.slices["com"]
+    np.testing.assert_array_equal(plan.state("com")[1], w[step + com.start:step + com.stop])
+    assert plan.state("f").shape == (P.N + 1, 3, P.nc) and plan.control("u_s").shape == (P.N, P.n)
+    shifted = plan.shifted(1)
+    np.testing.assert_array_equal(shifted.X[:-1], plan.X[1:])
+    np.testing.assert_array_equal(shifted.X[-1], plan.X[-1])
+    np.testing.assert_array_equal(shifted.U[-1], plan.U[-1])

@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.complementarity import ComplementarityParameters, interval_normal_residual
-from dcc_planner_ros.core.ocp import GRAVITY, References
-from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.problem.complementarity import ComplementarityParameters, interval_normal_residual
+from dcc_planner_ros.core.model.robot_model import GRAVITY
+from dcc_planner_ros.core.problem.layout import References
+from dcc_planner_ros.core.planning.horizon_solve import HorizonSolver
+from dcc_planner_ros.core.planning.planner_state import standing_state
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +18,7 @@ def problem(icub_problem):
 @pytest.fixture(scope="module")
 def standing(problem, standing_references):
     chi0 = standing_state(problem)
-    return chi0, problem.solve(chi0, standing_references(problem, chi0))
+    return chi0, HorizonSolver(problem).solve(chi0, standing_references(problem, chi0))
 
 
 def test_standing_start_forces_balance_gravity(problem, standing, icub):
@@ -60,8 +62,8 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
         p_dot = problem.point_velocities(sol.X[k:k + 2], sol.U[k:k + 1])[0]
         p1, f1 = problem.points(sol.X[k + 1]), X.get_np(sol.X[k + 1], "f")
         c = icub_settings.contact
-        r = interval_normal_residual(c.normal, c.dcc_discretization, prm, problem.dt, p[2], f[2], p_dot[2], u_f[2],
-                                     p1[2], f1[2])
+        r = interval_normal_residual(c.normal, c.dcc_discretization, prm, problem.dt, (p[2], f[2], p_dot[2], u_f[2]),
+                                     (p1[2], f1[2], p_dot[2], u_f[2]), last=k == problem.N - 1)
         assert r.max() <= icub_settings.solver.constraint_tolerance
     # standing costs almost nothing: the CoM barely moves
     com = np.array([X.get_np(chi, "com") for chi in sol.X])
@@ -71,7 +73,7 @@ def test_standing_solve_stays_standing(problem, standing, icub, icub_settings):
 def test_structured_jacobian_matches_casadi(problem, standing):
     """The compiled, assembled Jacobian of the constraints equals CasADi's own, at a perturbed point."""
     import casadi as ca
-    from dcc_planner_ros.core.structured_nlp import build_nlp_functions
+    from dcc_planner_ros.core.solvers.structured_nlp import build_nlp_functions
     chi0, sol = standing
     funcs = {f.name(): f for f in build_nlp_functions(problem, "gauss-newton")}
     rng = np.random.default_rng(0)
@@ -84,7 +86,7 @@ def test_structured_jacobian_matches_casadi(problem, standing):
     step = problem.nx + problem.nu
     g_expr = ca.vertcat(*[problem.interval(wx[k * step:k * step + problem.nx], wx[k * step + problem.nx:(k + 1) * step],
                                            wx[(k + 1) * step:(k + 1) * step + problem.nx], ref,
-                                           problem.frame_weights[k])[0] for k in range(problem.N)])
+                                           problem.knot_weights[k])[0] for k in range(problem.N)])
     J_ref = ca.Function("J", [wx], [ca.jacobian(g_expr, wx)])(w)
     assert np.abs(np.asarray(g_s).ravel() - np.asarray(ca.Function("g", [wx], [g_expr])(w)).ravel()).max() < 1e-9
     assert np.abs((J_s - J_ref).full()).max() < 1e-8

@@ -25,8 +25,7 @@ def test_no_subcommand_help_speaks_of_it():
     from dcc_planner_ros.apps.cli import build_parser
     parser = build_parser()
     texts = [parser.format_help()]
-    for action in parser._subparsers._group_actions:
-        texts += [sub.format_help() for sub in action.choices.values()]
+    texts += [sub.format_help() for sub in parser.subcommands.values()]
     assert len(texts) > 10
     for text in texts:
         assert not WORDS.search(text), WORDS.search(text).group(0)

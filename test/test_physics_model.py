@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.model.robot_model import RobotModel
 from dcc_planner_ros.core.settings import load_robot_settings
 from dcc_planner_ros.sim.physics_model import MIN_INERTIA, PhysicsModel, bounded_inertias
 

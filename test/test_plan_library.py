@@ -4,13 +4,15 @@ uses them, and the first plan warm-started from one is a converged, physical pla
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.mirror import M
-from dcc_planner_ros.core.ocp import GRAVITY, DCCProblem
-from dcc_planner_ros.core.contact_state import point_load_threshold
-from dcc_planner_ros.core.plan_library import PLANS_DIR, Entry, PlanLibrary, problem_fingerprint
-from dcc_planner_ros.core.planner_state import standing_state
-from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner
-from dcc_planner_ros.core.robot_model import RobotModel
+from dcc_planner_ros.core.planning.mirror import M
+from dcc_planner_ros.core.model.robot_model import GRAVITY
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.model.contact_state import point_load_threshold
+from dcc_planner_ros.core.planning.plan_library import PLANS_DIR, Entry, PlanLibrary, problem_fingerprint
+from dcc_planner_ros.core.planning.planner_state import standing_state
+from dcc_planner_ros.core.planning.references import Goal
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
+from dcc_planner_ros.core.model.robot_model import RobotModel
 from dcc_planner_ros.core.settings import load_robot_settings
 
 REBUILD = "rebuild them with `dcc-planner plans --robot {robot}` (the problem changed)"
@@ -36,7 +38,7 @@ def test_every_shipped_plan_belongs_to_its_robots_config_and_starts_standing(rob
     standing = standing_state(problem)
     per_foot = len(problem.feet_index["left"])
     for entry in library.entries:
-        X, _ = problem.unpack(entry.w)
+        X = problem.unpack(entry.w).X
         np.testing.assert_array_equal(X[0], entry.chi)
         forces = problem.X.get_np(X, "f")                         # (N + 1, 3, n_c)
         assert abs(forces[0, 2].sum() - weight) < 0.02 * weight, entry.name
@@ -80,8 +82,8 @@ def test_the_first_plan_from_a_shipped_plan_converges_balances_and_steps(icub_pr
     chi = standing_state(P, xy=(0.4, -0.2))
     c = planner.centroid(chi)
     sol = planner.plan(chi, Goal(c[0] + 1.0, c[1], 0.0))
-    assert sol.success, sol.extra["attempts"]
-    assert sol.extra["attempts"][0] == "library ahead: Solve_Succeeded"
+    assert sol.success, sol.report.attempts
+    assert sol.report.attempts[0] == "library ahead: Solve_Succeeded"
     # a warm solve: tens of iterations at most, where the cold start's continuation takes hundreds
     # (an entry's own count is its build's, which from an earlier entry is a few)
     assert sol.iterations < 30, "a warm solve, not a cold start's continuation"
@@ -137,7 +139,7 @@ def test_the_mode_search_second_seed_is_the_goal_direction_plan_reflected(icub_p
     image, guess = library.lateral_image(entry, c)
     assert image.name == image_name
     assert P.points(guess.X[0])[:2].mean(axis=1) == pytest.approx(c, abs=1e-9)
-    X, _ = P.unpack(entry.w)
+    X = P.unpack(entry.w).X
     threshold = 0.05 * P.robot.mass * 9.81
 
     def first_unloaded(states):       # the foot whose load first falls below 5 % of the weight

@@ -8,9 +8,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dcc_planner_ros.core.plan_library import PLANS_DIR, PlanLibrary
-from dcc_planner_ros.core.plan_output import plan_data
-from dcc_planner_ros.core.robot_model import STANDARD_GRAVITY
+from dcc_planner_ros.core.planning.plan_library import PLANS_DIR, PlanLibrary
+from dcc_planner_ros.core.planning.plan_output import plan_data
+from dcc_planner_ros.core.model.robot_model import STANDARD_GRAVITY
 from dcc_planner_ros.sim.closed_loop import LATE_TOUCHDOWN_DEPTH, TOUCH_LOAD, SimulatedRobot
 
 
@@ -18,7 +18,8 @@ from dcc_planner_ros.sim.closed_loop import LATE_TOUCHDOWN_DEPTH, TOUCH_LOAD, Si
 def ahead(icub_problem):
     P = icub_problem
     entry = next(e for e in PlanLibrary(P, PLANS_DIR).entries if e.name == "ahead")
-    X, U = P.unpack(entry.w)
+    plan = P.unpack(entry.w)
+    X, U = plan.X, plan.U
     return plan_data(P, X, U, 0, "world")
 
 

@@ -4,7 +4,7 @@ least change of the base's height and the joints, and the state stays consistent
 
 import numpy as np
 
-from dcc_planner_ros.core.planner_state import ON_GROUND, standing_state, state_from_estimate
+from dcc_planner_ros.core.planning.planner_state import ON_GROUND, standing_state, state_from_estimate
 
 
 def test_a_sunk_and_rolled_loaded_sole_is_put_flat_on_the_ground(icub_problem):

@@ -4,8 +4,8 @@ node.max_consecutive_failures the safe standing reference; never a non-finite va
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.planning_core import PlanningCore
-from dcc_planner_ros.core.receding_horizon import Goal
+from dcc_planner_ros.core.planning.planning_core import PlanningCore
+from dcc_planner_ros.core.planning.references import Goal
 from msg_conversion.state import BaseSample, JointSample
 
 SEC = 1_000_000_000
@@ -39,7 +39,7 @@ def test_failed_solves_fall_back_to_the_shifted_plan_then_to_standing(icub_setti
         assert not r.info["success"] and r.info["consecutive_failures"] == k and r.info["status"]
         assert _finite(r.plan) and r.plan.stamp_ns == stamp
         if k < 3:   # the warm start shifted by the knots since the converged plan, each cycle's counted once
-            assert core.planner.knots_since_plan == 2 * k
+            assert core.planner.knots_since == 2 * k
         if r.info["mode"] == "previous-plan":
             # the last converged plan, shifted by the knots elapsed since it was made
             assert np.allclose(r.plan.joint_positions, np.concatenate(

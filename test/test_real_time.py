@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from dcc_planner_ros.apps.walk import executed_state, run_walk
-from dcc_planner_ros.core.ocp import DCCProblem
-from dcc_planner_ros.core.plan_data import PlanData
-from dcc_planner_ros.core.planner_state import standing_state
-from dcc_planner_ros.core.real_time import PlanFollower, RealTimeRecord, knots_spanned
-from dcc_planner_ros.core.receding_horizon import Goal
-from dcc_planner_ros.core.robot_model import STANDARD_GRAVITY
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.planning.plan_data import PlanData
+from dcc_planner_ros.core.planning.planner_state import standing_state
+from dcc_planner_ros.core.planning.real_time import PlanFollower, RealTimeRecord, knots_spanned
+from dcc_planner_ros.core.planning.references import Goal
+from dcc_planner_ros.core.model.robot_model import STANDARD_GRAVITY
 
 
 def straight_plan(n_joints: int, knots: int, dt: float, speed: float, forces: np.ndarray) -> PlanData:

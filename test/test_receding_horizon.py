@@ -7,10 +7,11 @@ import pytest
 
 from dcc_planner_ros.apps.walk import (WalkLogError, WalkRobot, both_feet_down, run_walk, state_from_walk_log,
                                        walk_touchdowns)
-from dcc_planner_ros.core.contact_state import foot_down, touchdowns
-from dcc_planner_ros.core.ocp import DCCProblem
-from dcc_planner_ros.core.planner_state import standing_state
-from dcc_planner_ros.core.receding_horizon import Goal, RecedingHorizonPlanner, wrap_angle
+from dcc_planner_ros.core.model.contact_state import foot_down, touchdowns
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.planning.planner_state import standing_state
+from dcc_planner_ros.core.planning.references import Goal, wrap_angle
+from dcc_planner_ros.core.planning.receding_horizon import RecedingHorizonPlanner
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +58,8 @@ def test_the_com_velocity_axes_follow_the_travel_or_the_heading(icub, icub_setti
     first = planner.references(chi, goal, first=True)
     assert first.travel_yaw == pytest.approx(travel, abs=1e-12)
     # the first plan keeps the feet's yaw, and the chest frame's at standing
-    assert first.foot_yaw == planner.feet_yaw(chi)
-    assert np.allclose(first.frame_rotation, planner._frame_standing, atol=1e-9)
+    assert first.foot_yaw == planner.reference_policy.feet_yaw(chi)
+    assert np.allclose(first.frame_rotation, planner.reference_policy.frame_standing, atol=1e-9)
     # the desired velocity points at the goal whatever the axes it is weighted in
     v = refs.com_velocity
     assert np.arctan2(v[1], v[0]) == pytest.approx(travel, abs=1e-12)
@@ -71,24 +72,24 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     right's; the foot nearer the goal than a step is asked for the goal yaw; the chest frame's (62)
     target is the mean's still. The residual of (61) is zero with each sole at its own target, and the
     mirror image swaps the feet's targets and negates them."""
-    from dcc_planner_ros.core import costs
-    from dcc_planner_ros.core.mirror import Mirror
+    from dcc_planner_ros.core.problem import costs
+    from dcc_planner_ros.core.planning.mirror import Mirror
     # the references read the planner's settings only: one problem serves both options
     planner, mean = RecedingHorizonPlanner(problem), RecedingHorizonPlanner(problem)
-    planner.settings = settings = planner.settings.replace(**{"targets.foot_yaw_from": "other"})
-    mean.settings = mean.settings.replace(**{"targets.foot_yaw_from": "mean"})
+    planner.reference_policy.settings = settings = planner.settings.replace(**{"targets.foot_yaw_from": "other"})
+    mean.reference_policy.settings = mean.settings.replace(**{"targets.foot_yaw_from": "mean"})
     X = problem.X
     chi = standing_state(problem)
     s = X.get_np(chi, "s").copy()
     s[settings.robot.joints.index("l_hip_yaw")] += 0.3
     X.set_np(chi, "s", s)
-    left, right = planner.foot_yaws(chi)
+    left, right = planner.reference_policy.foot_yaws(chi)
     assert left - right == pytest.approx(0.3, abs=0.05)
     step = settings.targets.yaw_step
     refs = planner.references(chi, Goal(0.0, 0.0, 1.57))
     assert refs.yaws() == pytest.approx((right + step, left + step), abs=1e-9)
-    mean_yaw = planner.feet_yaw(chi) + step
-    assert np.allclose(refs.frame_rotation @ planner._frame_standing.T,
+    mean_yaw = planner.reference_policy.feet_yaw(chi) + step
+    assert np.allclose(refs.frame_rotation @ planner.reference_policy.frame_standing.T,
                        [[np.cos(mean_yaw), -np.sin(mean_yaw), 0], [np.sin(mean_yaw), np.cos(mean_yaw), 0], [0, 0, 1]],
                        atol=1e-9)
     near = planner.references(chi, Goal(0.0, 0.0, left + 0.05))
@@ -112,11 +113,11 @@ def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     the start, is not asked to stand. The horizon-end costs fade in so too, within finish_distance.
     Without targets.settle_stance, which the next test adds."""
     planner = RecedingHorizonPlanner(problem)
-    planner.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
+    planner.reference_policy.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
     tgt = problem.settings.targets
     chi = standing_state(problem)
     c = planner.centroid(chi)
-    yaw = planner.feet_yaw(chi)
+    yaw = planner.reference_policy.feet_yaw(chi)
     assert planner.references(chi, Goal(c[0], c[1], yaw)).settle == pytest.approx(1.0)
     assert planner.references(chi, Goal(c[0], c[1], yaw + 1.57)).settle == 0.0
     assert planner.references(chi, Goal(c[0] + 1.0, c[1], yaw)).settle == 0.0
@@ -138,21 +139,21 @@ def test_the_settle_costs_wait_for_the_feet_to_come_to_their_places_at_the_goal(
     assert planner.settings.targets.settle_stance == pytest.approx(0.1)     # the shipped config's
     chi = standing_state(planner.problem)
     c = planner.centroid(chi)
-    assert planner.stance_error(chi, Goal(c[0], c[1], 0.0)) == pytest.approx(0.0, abs=1e-9)
+    assert planner.reference_policy.stance_error(chi, Goal(c[0], c[1], 0.0)) == pytest.approx(0.0, abs=1e-9)
     assert planner.references(chi, Goal(c[0], c[1], 0.0)).settle == pytest.approx(1.0)
     # both feet 0.05 m from their places: half of settle_stance, and more than the centroid's share
     aside = Goal(c[0], c[1] + 0.05, 0.0)
-    assert planner.stance_error(chi, aside) == pytest.approx(0.05, abs=1e-9)
+    assert planner.reference_policy.stance_error(chi, aside) == pytest.approx(0.05, abs=1e-9)
     assert planner.references(chi, aside).settle == pytest.approx(0.5, abs=1e-9)
     # the goal's yaw turns the places about the goal: each foot's is its distance from the centroid
     # times 2 sin(yaw / 2) away
     feet = planner.problem.points(chi)[:2]
     half_width = max(np.linalg.norm(feet[:, idx].mean(axis=1) - c) for idx in planner.problem.feet_index.values())
     turned = Goal(c[0], c[1], 0.3)
-    assert planner.stance_error(chi, turned) == pytest.approx(2 * half_width * np.sin(0.15), rel=1e-6)
+    assert planner.reference_policy.stance_error(chi, turned) == pytest.approx(2 * half_width * np.sin(0.15), rel=1e-6)
     assert planner.references(chi, Goal(c[0], c[1] + 0.2, 0.0)).settle == 0.0
     # without it (0) the stance does not count
-    planner.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
+    planner.reference_policy.settings = planner.settings.replace(**{"targets.settle_stance": 0.0})
     assert planner.references(chi, aside).settle == pytest.approx(1.0 - 0.05 / icub_settings.targets.settle_distance,
                                                                   abs=1e-9)
 
@@ -170,8 +171,8 @@ def test_kinematic_robot_follows_the_plan_consistently_with_its_kinematics(probl
     """Integrating a solved plan's first intervals gives the plan's state, consistent with the joints."""
     chi = standing_state(problem)
     planner = RecedingHorizonPlanner(problem)
-    c = planner.centroid(chi)
-    sol = problem.solve(chi, planner.references(chi, Goal(c[0], c[1], 0.0)))
+    c = planner.reference_policy.centroid(chi)
+    sol = planner.solver.solve(chi, planner.references(chi, Goal(c[0], c[1], 0.0)))
     assert sol.success, sol.status
     new = WalkRobot(problem, chi).follow(sol.U, 2)
     X = problem.X
@@ -343,7 +344,7 @@ def test_walk_gives_up_after_the_configured_failed_cycles_in_a_row(problem, icub
 
 
 def test_the_goal_counts_as_reached_after_settle_cycles_within_tolerance_on_both_feet(icub_settings):
-    from dcc_planner_ros.core.goal_monitor import GoalMonitor
+    from dcc_planner_ros.core.planning.goal_monitor import GoalMonitor
     w = icub_settings.walk
     monitor = GoalMonitor(w)
     near, off = 0.5 * w.goal_tolerance, 2 * w.goal_tolerance
@@ -355,7 +356,7 @@ def test_the_goal_counts_as_reached_after_settle_cycles_within_tolerance_on_both
 
 
 def test_the_mode_search_runs_after_the_configured_cycles_without_progress(problem, icub_settings):
-    """The stall rule (receding_horizon._stalled): a cycle counts as progress when the distance to the
+    """The stall rule (ModeSearch.stalled): a cycle counts as progress when the distance to the
     goal or the yaw error has fallen by mode_search.progress / progress_yaw from the best so far; after
     stall_cycles cycles without, the search runs, and the count starts again once it has; never at the
     goal."""
@@ -363,10 +364,10 @@ def test_the_mode_search_runs_after_the_configured_cycles_without_progress(probl
     chi = standing_state(problem)
     ms = icub_settings.mode_search
     goal = Goal(0.0, 0.3, 0.0)
-    stalled = [planner._stalled(chi, goal) for _ in range(ms.stall_cycles + 1)]
+    stalled = [planner.mode_search.stalled(chi, goal) for _ in range(ms.stall_cycles + 1)]
     assert stalled == [False] * ms.stall_cycles + [True], "the first call sets the best; then stall_cycles more"
-    planner._stalled_cycles = 0                      # what a search does
-    assert not planner._stalled(chi, goal)
+    planner.mode_search.stalled_cycles = 0                      # what a search does
+    assert not planner.mode_search.stalled(chi, goal)
     # progress: the robot nearer the goal by more than mode_search.progress
     moved = chi.copy()
     X = problem.X
@@ -374,9 +375,9 @@ def test_the_mode_search_runs_after_the_configured_cycles_without_progress(probl
         v = X.get_np(moved, key).copy()
         v[1] += 2 * ms.progress
         X.set_np(moved, key, v)
-    planner._stalled_cycles = ms.stall_cycles
-    assert not planner._stalled(moved, goal) and planner._stalled_cycles == 0
+    planner.mode_search.stalled_cycles = ms.stall_cycles
+    assert not planner.mode_search.stalled(moved, goal) and planner.mode_search.stalled_cycles == 0
     # at the goal itself the walk is not stalled, however long it stands
     at_goal = Goal(*planner.centroid(chi), 0.0)
     planner.reset()
-    assert not any(planner._stalled(chi, at_goal) for _ in range(2 * ms.stall_cycles))
+    assert not any(planner.mode_search.stalled(chi, at_goal) for _ in range(2 * ms.stall_cycles))

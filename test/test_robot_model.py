@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from dcc_planner_ros.apps.model_check import model_check, random_configuration
-from dcc_planner_ros.core.robot_model import (RobotModel, quat_from_rotation, quat_rate_map,
+from dcc_planner_ros.core.model.robot_model import (RobotModel, quat_from_rotation, quat_rate_map,
                                          quat_wxyz_to_xyzw, quat_xyzw_to_wxyz, robots_folder,
                                          rotation_from_quat)
 from dcc_planner_ros.core.settings import load_robot_settings

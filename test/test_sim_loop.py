@@ -12,9 +12,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from dcc_planner_ros.apps.sim import SimLog, summarize
 from dcc_planner_ros.sim.physics_figures import stance_slip
-from dcc_planner_ros.core.planning_core import PlanningCore
-from dcc_planner_ros.core.receding_horizon import Goal
-from dcc_planner_ros.core.robot_model import STANDARD_GRAVITY
+from dcc_planner_ros.core.planning.planning_core import PlanningCore
+from dcc_planner_ros.core.planning.references import Goal
+from dcc_planner_ros.core.model.robot_model import STANDARD_GRAVITY
 from dcc_planner_ros.sim.closed_loop import run_sim
 
 

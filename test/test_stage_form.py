@@ -10,8 +10,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.ocp import DCCProblem
-from dcc_planner_ros.core.planner_state import standing_state
+from dcc_planner_ros.core.planning.horizon_solve import HorizonSolver
+from dcc_planner_ros.core.problem.ocp import DCCProblem
+from dcc_planner_ros.core.planning.planner_state import standing_state
 
 
 def two_knot_problem(icub, icub_settings, icub_symbolic, interval_end):
@@ -41,7 +42,7 @@ def test_the_same_problem_on_a_plan_that_meets_the_dynamics(problems, standing_r
     chi, u = moving_state_and_control(knot)
     refs = standing_references(knot, chi, com_velocity=(0.2, 0.0, 0.0)).vector()
     chi1 = chi + knot.dt * np.asarray(knot.dynamics(chi, u)).ravel()      # the Euler step (37)
-    for w in knot.frame_weights:          # an interval inside the horizon, and the last one
+    for w in knot.knot_weights:          # an interval inside the horizon, and the last one
         g_knot, c_knot = (np.asarray(v).ravel() for v in knot.interval(chi, u, chi1, refs, w))
         g_pred, c_pred = (np.asarray(v).ravel() for v in pred.interval(chi, u, chi1, refs, w))
         assert np.abs(g_knot).max() > 1.0 and c_knot[0] > 1.0           # not a trivial point
@@ -50,10 +51,9 @@ def test_the_same_problem_on_a_plan_that_meets_the_dynamics(problems, standing_r
     # off the dynamics the two differ, and only the prediction's knot and defect rows see x_{k+1}
     off = chi1.copy()
     off[knot.X.slices["s"]] += 0.01
-    g_knot = np.asarray(knot.interval(chi, u, off, refs, knot.frame_weights[0])[0]).ravel()
-    g_pred = np.asarray(pred.interval(chi, u, off, refs, knot.frame_weights[0])[0]).ravel()
-    interval_rows = np.r_[np.arange(knot.g_slices["momentum"].start, knot.g_slices["momentum"].stop),
-                          np.arange(knot.g_slices["complementarity"].start, knot.g_slices["complementarity"].stop)]
+    g_knot = np.asarray(knot.interval(chi, u, off, refs, knot.knot_weights[0])[0]).ravel()
+    g_pred = np.asarray(pred.interval(chi, u, off, refs, knot.knot_weights[0])[0]).ravel()
+    interval_rows = knot.rows.stage_split()[2]
     assert np.abs(g_pred[interval_rows] - g_knot[interval_rows]).max() > 1e-4
 
 
@@ -65,10 +65,9 @@ def test_each_interval_is_a_stage_of_its_own_state_and_control(problems, standin
         x, u, x1 = ca.SX.sym("x", P.nx), ca.SX.sym("u", P.nu), ca.SX.sym("x1", P.nx)
         chi = standing_state(P)
         refs = standing_references(P, chi).vector()
-        g, c = P.interval(x, u, x1, refs, P.frame_weights[-1])
+        g, c = P.interval(x, u, x1, refs, P.knot_weights[-1])
         lam = ca.SX.sym("lam", g.numel())
-        stage_rows = np.r_[np.arange(P.g_slices["momentum"].start, P.g_slices["momentum"].stop),
-                           np.arange(P.g_slices["complementarity"].start, g.numel())].tolist()
+        stage_rows = P.rows.stage_split()[2].tolist()
         z = ca.vertcat(x, u, x1)
         H = ca.hessian(c + ca.dot(lam, g), z)[0]
         n = P.nx + P.nu
@@ -81,27 +80,28 @@ def test_each_interval_is_a_stage_of_its_own_state_and_control(problems, standin
 
 
 def three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references, **changes):
-    """(problem, chi, references, Ipopt's plan): the stage form on three intervals with CasADi's own
+    """(the problem's solver, chi, references, Ipopt's plan): the stage form on three intervals with CasADi's own
     derivatives, from standing towards a CoM velocity of 0.2 m/s."""
     settings = icub_settings.replace(**{"horizon.interval_end": "prediction", "horizon.knots": 3,
                                         "solver.derivatives": "casadi", **changes})
     P = DCCProblem(icub, settings, icub_symbolic)
     chi = standing_state(P)
     refs = standing_references(P, chi, com_velocity=(0.2, 0.0, 0.0))
-    converged = P.solve(chi, refs)
+    solver = HorizonSolver(P)
+    converged = solver.solve(chi, refs)
     assert converged.success
-    return P, chi, refs, converged
+    return solver, chi, refs, converged
 
 
 def test_real_time_iterations_with_the_riccati_qp_reach_ipopts_optimum(icub, icub_settings, icub_symbolic,
                                                                           standing_references):
     """SQP steps with HPIPM on the stage form (solver.rti_qp hpipm) from standing, towards a CoM
     velocity of 0.2 m/s, on three intervals: they end where Ipopt ends, feasible, at its cost."""
-    from dcc_planner_ros.core.ocp import bound_violation
-    P, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references,
-                                                        **{"solver.mode": "rti", "solver.rti_qp": "hpipm"})
-    args = P.solve_arguments(chi, refs)
-    solver = P.rti_solver(12)
+    from dcc_planner_ros.core.solvers.solution import bound_violation
+    horizon, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references,
+                                                              **{"solver.mode": "rti", "solver.rti_qp": "hpipm"})
+    args, _ = horizon.arguments(chi, refs)
+    solver = horizon.ipopt.rti_solver(12)
     violation = {}
     for steps in (1, 12):
         solver.steps = steps
@@ -118,14 +118,15 @@ def test_fatrop_takes_the_stage_form_in_its_order_and_reaches_ipopts_optimum(icu
     """core/fatrop_nlp.py: the stage form's rows regrouped by stage (the defect x_{k+1} - F(x_k, u_k)
     first, then the rows of (x_k, u_k)), the initial state fixed by rows. fatrop solves it, from
     standing towards a CoM velocity of 0.2 m/s on three intervals, to Ipopt's plan."""
-    from dcc_planner_ros.core.fatrop_nlp import FatropSolver, fatrop_functions, horizon_expressions
-    P, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references)
+    from dcc_planner_ros.core.solvers.fatrop_nlp import FatropSolver, fatrop_functions, horizon_expressions
+    horizon, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references)
+    P = horizon.problem
     funcs, order = fatrop_functions(P)
     F = {f.name(): f for f in funcs}
     # the same rows: the problem's in stage order, and x_0 - chi0 (zero on the plan)
     p = refs.vector()
     g_problem = np.concatenate([np.asarray(P.interval(converged.X[k], converged.U[k], converged.X[k + 1], p,
-                                                      P.frame_weights[k])[0]).ravel() for k in range(P.N)])
+                                                      P.knot_weights[k])[0]).ravel() for k in range(P.N)])
     g_fatrop = np.asarray(F["nlp_g"](converged.w, np.r_[p, chi])).ravel()
     assert len(g_fatrop) == len(g_problem) + P.nx == sum(order.ng) + P.N * P.nx
     np.testing.assert_allclose(g_fatrop, order.take(g_problem), atol=1e-9)
@@ -140,10 +141,10 @@ def test_fatrop_takes_the_stage_form_in_its_order_and_reaches_ipopts_optimum(icu
     assert len(rows) > 0 and np.array_equal(stage[rows], stage[cols])
     # fatrop, a Riccati interior point, ends at Ipopt's plan
     fatrop = FatropSolver(P, {"print_level": 0, "max_iter": 300, "tol": 1e-6}, compiled=False)
-    args = P.solve_arguments(chi, refs)
+    args, _ = horizon.arguments(chi, refs)
     res = fatrop(args)
     g = np.asarray(F["nlp_g"](res["x"], np.r_[p, chi])).ravel()
-    from dcc_planner_ros.core.ocp import bound_violation
+    from dcc_planner_ros.core.solvers.solution import bound_violation
     assert bound_violation(g, order.take(args["lbg"]), order.take(args["ubg"])) < 1e-5
     np.testing.assert_allclose(res["x"][:P.nx], chi, atol=1e-6)
     assert res["f"] == pytest.approx(converged.cost, rel=1e-3)

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.complementarity import ComplementarityParameters, normal_complementarity
+from dcc_planner_ros.core.problem.complementarity import ComplementarityParameters, normal_complementarity
 from dcc_planner_ros.apps.toy_problem import GRAVITY, rest_checks, solve_toy
 
 import casadi as ca

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from dcc_planner_ros.core.robot_model import STANDARD_GRAVITY, RobotModel
+from dcc_planner_ros.core.model.robot_model import STANDARD_GRAVITY, RobotModel
 from dcc_planner_ros.core.settings import load_robot_settings
 from dcc_planner_ros.sim.physics_model import PhysicsModel
 from dcc_planner_ros.sim.whole_body_qp import WholeBodyQP

@@ -16,10 +16,10 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..core.codegen import CompileStats, compile_functions
-from ..core.robot_model import RobotModel
+from ..core.solvers.codegen import CompileStats, compile_functions
+from ..core.model.robot_model import RobotModel
 from ..core.settings import load_robot_settings
-from ..core.symbolic_model import SymbolicModel
+from ..core.model.symbolic_model import SymbolicModel
 from .model_check import random_configuration
 
 
@@ -158,9 +158,9 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     Start-up (building the NLP, generating and compiling C, cached on disk) is reported apart from
     the cycle times; the cold solve (the first cycle) apart from the warm-started ones.
     """
-    from ..core.codegen import CompileStats
-    from ..core.ocp import DCCProblem
-    from ..core.receding_horizon import Goal
+    from ..core.solvers.codegen import CompileStats
+    from ..core.problem.ocp import DCCProblem
+    from ..core.planning.references import Goal
     from .walk import iteration_costs, run_walk
 
     base = load_robot_settings(robot_name)
@@ -231,7 +231,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     """Closed-loop walks (``dcc-planner walk``) of the scenarios in every direction, with their figures."""
     from pathlib import Path
 
-    from ..core.receding_horizon import Goal
+    from ..core.planning.references import Goal
     from .walk import run_walk
 
     out = []
@@ -281,7 +281,7 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
     import tempfile
     from pathlib import Path
 
-    from ..core.receding_horizon import Goal
+    from ..core.planning.references import Goal
     from .sim import run
 
     out = []

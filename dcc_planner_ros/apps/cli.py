@@ -11,11 +11,23 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # Ipopt + MUMPS can deadlock with threads
 
-from ..core.complementarity import NORMAL_KINDS, PLANAR_KINDS  # noqa: E402  (after the thread setting)
+from ..core.problem.complementarity import NORMAL_KINDS, PLANAR_KINDS  # noqa: E402  (after the thread setting)
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports bad arguments in one line and exits 2."""
+    """argparse that reports bad arguments in one line and exits 2, and that keeps its options
+    (``options``: each argument's option strings and help) and its subcommands (``subcommands``)
+    for the documentation's checks."""
+
+    def __init__(self, *args, **kwargs):
+        self.options: list[tuple[list[str], str | None]] = []     # set before argparse adds --help
+        self.subcommands: dict[str, _Parser] = {}
+        super().__init__(*args, **kwargs)
+
+    def add_argument(self, *args, **kwargs):
+        action = super().add_argument(*args, **kwargs)
+        self.options.append((list(action.option_strings), action.help))
+        return action
 
     def error(self, message: str) -> None:  # noqa: D401
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -29,7 +41,7 @@ def _settings_error_exit(e: Exception) -> None:
 def cmd_model_check(args) -> int:
     from .model_check import model_check
     from .progress import Progress
-    from ..core.robot_model import RobotModel
+    from ..core.model.robot_model import RobotModel
     from ..core.settings import load_robot_settings
 
     settings = load_robot_settings(args.robot, args.params)
@@ -86,7 +98,7 @@ def cmd_toy(args) -> int:
 
 
 def cmd_sim(args) -> int:
-    from ..core.receding_horizon import Goal
+    from ..core.planning.references import Goal
     from ..core.settings import load_robot_settings
     from .sim import run
 
@@ -107,7 +119,7 @@ def cmd_sim(args) -> int:
 
 
 def cmd_walk(args) -> int:
-    from ..core.receding_horizon import Goal
+    from ..core.planning.references import Goal
     from ..core.settings import load_robot_settings
     from .walk import WalkLogError, run_walk
 
@@ -254,7 +266,7 @@ def _ros_command(name: str, argv: list[str]) -> int:
 
 
 def cmd_plans(args) -> int:
-    from ..core.plan_library import DIRECTIONS, PLANS_DIR
+    from ..core.planning.plan_library import DIRECTIONS, PLANS_DIR
     from .plan_library_build import build_plan_library
     from ..core.settings import load_robot_settings
 
@@ -287,6 +299,13 @@ def build_parser() -> argparse.ArgumentParser:
         "Complementarity Conditions (DCC). Every subcommand has --help."))
     sub = p.add_subparsers(dest="command", metavar="SUBCOMMAND", parser_class=_Parser)
     sub.required = True
+    add_parser = sub.add_parser
+
+    def add_subcommand(name: str, **kwargs) -> _Parser:
+        p.subcommands[name] = add_parser(name, **kwargs)
+        return p.subcommands[name]
+
+    sub.add_parser = add_subcommand
 
     mc = sub.add_parser("model-check", help="symbolic CasADi model against Pinocchio at random configurations",
                         description="Compare the CasADi CoM, CMM and feet placements with Pinocchio's.")

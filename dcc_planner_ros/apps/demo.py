@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.contact_state import feet_down, load_threshold, touchdowns
-from ..core.goal_monitor import GoalMonitor
-from ..core.robot_model import STANDARD_GRAVITY
+from ..core.model.contact_state import feet_down, load_threshold, touchdowns
+from ..core.planning.goal_monitor import GoalMonitor
+from ..core.model.robot_model import STANDARD_GRAVITY
 
 CHECKS = ("max_complementarity_residual", "max_com_consistency_error", "max_loaded_slip_speed_m_s",
           "max_contact_product_N_m")
@@ -155,7 +155,7 @@ def run_demo(goal: tuple[float, float, float], out: Path, params: Path, time_lim
 
 def _feet_and_mass(settings) -> tuple[dict, float]:
     """The contact-point indices of each foot, and the robot's mass [kg]."""
-    from ..core.robot_model import RobotModel
+    from ..core.model.robot_model import RobotModel
     robot = RobotModel(settings.robot)
     feet = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot] for foot in ("left", "right")}
     return feet, robot.mass
@@ -208,7 +208,7 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
         "log": str(out / "demo.mcap"), "node_exit_code": node_rc, "mock_robot_exit_code": mock_rc,
     }
     if received is not None:
-        from ..core.real_time import RealTimeRecord
+        from ..core.planning.real_time import RealTimeRecord
         timing = RealTimeRecord(wall_time_to_goal_s=wall_to_goal)
         horizon = settings.horizon.knots * settings.horizon.dt
         order = sorted(received)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..core.robot_model import RobotModel
-from ..core.symbolic_model import SymbolicModel
+from ..core.model.robot_model import RobotModel
+from ..core.model.symbolic_model import SymbolicModel
 
 
 def random_configuration(robot: RobotModel, rng: np.random.Generator) -> np.ndarray:

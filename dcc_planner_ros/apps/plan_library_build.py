@@ -18,14 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.mirror import Mirror
-from ..core.ocp import DCCProblem, Solution
-from ..core.plan_library import (DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, mirrored_direction,
+from ..core.planning.mirror import Mirror
+from ..core.problem.ocp import DCCProblem
+from ..core.solvers.solution import Solution
+from ..core.planning.plan_library import (DIRECTIONS, GOAL_DISTANCES, PLANS_DIR, Entry, mirrored_direction,
                                  problem_fingerprint)
-from ..core.planner_state import standing_state
-from ..core.receding_horizon import MAX_COM_ERROR, Goal, RecedingHorizonPlanner
-from ..core.robot_model import RobotModel
-from ..core.settings import Settings
+from ..core.planning.planner_state import standing_state
+from ..core.planning.receding_horizon import RecedingHorizonPlanner
+from ..core.planning.references import Goal
+from ..core.model.robot_model import RobotModel
+from ..core.settings import CheckSettings, Settings
 
 # what a shipped plan must meet at every knot (the walk's checks; the CoM's, receding_horizon's)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
@@ -56,7 +58,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             planner = RecedingHorizonPlanner(problem)
             c = planner.centroid(chi)
             # the goal as a user gives it, from the origin, with exact zeros: the cold start is sensitive
-            # to its references (receding_horizon._cold_start), and a plan solved towards (1, 1e-17)
+            # to its references (cold_start.ColdStart.cold_start), and a plan solved towards (1, 1e-17)
             # differs from the one towards (1, 0)
             x, y = (round(distance * f(angle), 12) + 0.0 for f in (math.cos, math.sin))
             if mirror and mirrored_direction(name) != name:
@@ -77,7 +79,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                   "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok, "fingerprint": fingerprint}
         path = folder / f"{settings.robot.name}-{name}.npz"
         if ok:
-            Entry(name=name, fingerprint=fingerprint, chi=chi, references=sol.extra["references"].vector(),
+            Entry(name=name, fingerprint=fingerprint, chi=chi, references=sol.report.references.vector(),
                   centroid=c, w=sol.w, lam_g=sol.lam_g, lam_x=sol.lam_x, iterations=sol.iterations,
                   solve_time_s=sol.solve_time_s).save(path)
             record["path"] = str(path)
@@ -92,7 +94,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
 
 def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, progress, label: str,
                 grounded: bool = False):
-    """A plan that unloads a foot and keeps it on the ground (RecedingHorizonPlanner.lift_off_foot;
+    """A plan that unloads a foot and keeps it on the ground (ModeSearch.lift_off_foot;
     TALOS's `ahead` plan): its lift-off continuation from every LIFT_OFF_EVERY-th knot, the cheapest
     plan that passes the checks and lifts that foot kept if it costs less than the plan; returns
     (plan, its check). Which knot the continuation starts from changes the plan found (TALOS's
@@ -102,37 +104,38 @@ def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, prog
     a plan that takes no step has the continuation of each of its feet, whatever their loads
     (TALOS's `left` plan keeps a fifth of its weight or more on each foot; docs/design.md, "TALOS to
     the side")."""
-    unloaded = planner.lift_off_foot(sol)
+    search = planner.mode_search
+    unloaded = search.lift_off_foot(sol)
     feet = [unloaded[0]] if unloaded is not None else []
     if grounded:
-        on_ground = [foot for _, foot, _ in sorted(planner.grounded_feet(sol))]
+        on_ground = [foot for _, foot, _ in sorted(search.grounded_feet(sol))]
         if len(on_ground) == len(planner.problem.feet_index):
             feet = on_ground
     if not feet:
         return sol, check
-    refs = sol.extra["references"]
+    refs = sol.report.references
     best, best_check = sol, check
     for foot in feet:
         for first in range(LIFT_OFF_EVERY, planner.problem.N - LIFT_OFF_EVERY + 1, LIFT_OFF_EVERY):
-            tried, seed, _, _ = planner.lift_off(chi, refs, sol, budget=False, first=first, foot=foot)
+            tried, seed, _, _ = search.lift_off(chi, refs, sol, budget=False, first=first, foot=foot)
             tried_check = planner.check(tried) if tried.success else None
             # a continuation that leaves the foot down is no lift-off: measured with --lift-off-grounded,
             # TALOS's `left` plan at 0.14 s knots, the right foot from knot 18, unloaded at the last knot
             # and never up, 11907.6 against the left foot's step from knot 6, 11992.6
-            lifted = tried.success and foot not in [f for _, f, _ in planner.grounded_feet(tried)]
+            lifted = tried.success and foot not in [f for _, f, _ in search.grounded_feet(tried)]
             cost = f"{tried.cost:.1f}" if tried.success else tried.status
             progress(f"plans: {label}: {seed}: {cost} against {sol.cost:.1f}" + ("" if lifted or not tried.success
                                                                                  else ", the foot never lifted"))
             if lifted and _passes(tried_check) and tried.cost < best.cost:
                 best, best_check = tried, tried_check
-    best.extra["references"] = refs
+    best.report.references = refs
     return best, best_check
 
 
 def _passes(check) -> bool:
     """Whether a plan's checks (None: it did not converge) meet a shipped plan's bounds."""
     return check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
-        and check.max_com_consistency_error <= MAX_COM_ERROR and check.max_friction_violation <= 1e-6
+        and check.max_com_consistency_error <= CheckSettings().max_com_error and check.max_friction_violation <= 1e-6
 
 
 def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:
@@ -143,12 +146,12 @@ def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mi
     refs = planner.references(chi, goal, first=True)
     entry = Entry.load(path) if path.exists() else None
     if entry is None or entry.w.shape != (P.n_w,):
-        sol = Solution.unsolved(np.zeros(P.n_w), None, None, None, None, f"no entry {path.name} with these variables")
+        sol = Solution.unsolved(P.unpack(np.zeros(P.n_w)), None, None, f"no entry {path.name} with these variables")
     else:
         w = Mirror(P).plan(entry.w) if mirror else entry.w
         lam_g = entry.lam_g if entry.lam_g.shape == P.lbg.shape and not mirror else np.zeros(P.lbg.shape)
         lam_x = np.zeros(P.n_w) if mirror else entry.lam_x
-        X, U = P.unpack(w)
-        sol = P.solve(chi, refs, guess=Solution.unsolved(w, X, U, lam_g, lam_x, f"{'mirrored ' if mirror else ''}entry {path.name}"), warm=not mirror)
-    sol.extra["references"] = refs
+        guess = Solution.unsolved(P.unpack(w), lam_g, lam_x, f"{'mirrored ' if mirror else ''}entry {path.name}")
+        sol = planner.solver.solve(chi, refs, guess=guess, warm=not mirror)
+    sol.report.references = refs
     return sol

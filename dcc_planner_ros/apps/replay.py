@@ -54,8 +54,8 @@ def replay(bag: Path, out: Path, settings: Settings, remap: dict[str, str] | Non
 
     from ..ros.mcap_log import McapLog
     from ..ros.node_topics import declare_topics
-    from ..core.planning_core import PlanningCore, sole_placements
-    from ..core.receding_horizon import Goal
+    from ..core.planning.planning_core import PlanningCore, sole_placements
+    from ..core.planning.references import Goal
 
     remap = remap or {}
     recorded = {t: remap.get(t, t) for t in STATE_TOPICS}

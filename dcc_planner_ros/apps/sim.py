@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.receding_horizon import Goal
+from ..core.planning.references import Goal
 from ..core.settings import Settings
 from ..sim.closed_loop import run_sim
 from ..sim.physics_figures import physics_figures
@@ -142,7 +142,7 @@ def plot(result, path: Path, model=None, snapshots: int = 6) -> None:
 
 
 def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=print, real_time: bool = False) -> dict:
-    from ..core.planning_core import PlanningCore
+    from ..core.planning.planning_core import PlanningCore
     out.mkdir(parents=True, exist_ok=True)
     core = PlanningCore(settings)
     log = SimLog(out / "sim.mcap", core.problem, settings)

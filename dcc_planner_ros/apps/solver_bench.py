@@ -26,17 +26,20 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..core.fatrop_nlp import FatropSolver
-from ..core.ocp import DCCProblem, bound_violation
-from ..core.planner_state import standing_state
-from ..core.planning_core import PlanningCore
-from ..core.receding_horizon import Goal
+from ..core.solvers.fatrop_nlp import FatropSolver
+from ..core.solvers.ipopt import IpoptSolver
+from ..core.problem.ocp import DCCProblem
+from ..core.solvers.solution import bound_violation
+from ..core.planning.planner_state import standing_state
+from ..core.planning.planning_core import PlanningCore
+from ..core.planning.references import Goal
 from ..core.settings import Settings
-from ..core.structured_nlp import sqp_functions
+from ..core.solvers.structured_nlp import sqp_functions
 
 
 def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
-    """(problem, the warm cycle's solver arguments, its converged Ipopt result) of the second cycle."""
+    """(the planner's Ipopt solver, the warm cycle's solver arguments, the cold start's time and
+    iterations) of the second cycle."""
     from .walk import WalkRobot
 
     core = PlanningCore(settings)
@@ -53,8 +56,8 @@ def warm_start_point(settings: Settings) -> tuple[DCCProblem, dict, dict]:
     advance = settings.walk.advance_knots
     chi = robot.follow(first.U, advance)
     refs = core.planner.references(chi, goal)
-    args = problem.solve_arguments(chi, refs, cold, shift_knots=advance)
-    return problem, args, {"cold_solve_s": cold_s, "cold_iterations": cold.iterations}
+    args, _ = core.planner.solver.arguments(chi, refs, cold, shift_knots=advance)
+    return core.planner.solver.ipopt, args, {"cold_solve_s": cold_s, "cold_iterations": cold.iterations}
 
 
 def _violation(problem: DCCProblem, args: dict, w: np.ndarray, g: np.ndarray) -> float:
@@ -68,9 +71,10 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
     if settings.solver.derivatives != "structured":
         raise ValueError("the solvers bench calls the compiled library: solver.derivatives must be structured")
     t0 = time.perf_counter()
-    problem, args, cold = warm_start_point(settings)
+    ipopt, args, cold = warm_start_point(settings)
+    problem = ipopt.problem
     point_s = time.perf_counter() - t0
-    _, _, fg = sqp_functions(problem)
+    _, _, fg = sqp_functions(problem, ipopt.source)
     nx, nu = problem.nx, problem.nu
     advance_s = settings.walk.advance_knots * problem.dt
     first_control = slice(nx, nx + nu)
@@ -125,7 +129,7 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
                     **measures(np.asarray(res["x"]).ravel()))
         out.append(case)
 
-    run("Ipopt, warm-started, converged (the planner's)", lambda: problem.nlp_solver(True, True))
+    run("Ipopt, warm-started, converged (the planner's)", lambda: ipopt.nlp_solver(True, True))
     if not reference:
         raise RuntimeError(f"the reference Ipopt solve did not run: {out[-1].get('error')}")
     # what a solver has to improve on: the shifted previous plan itself, followed without a solve
@@ -135,20 +139,21 @@ def solver_cases(settings: Settings, repeats: int = 3, progress=None) -> list[di
                 **measures(np.asarray(args["x0"], dtype=float))})
     for n in (1, 5, 20):
         def truncated(n=n):
-            opts = problem.ipopt_options(True, True)
+            opts = ipopt.ipopt_options(True, True)
             opts["ipopt"] = {**opts["ipopt"], "max_iter": n}
-            return ca.nlpsol(f"ipopt_{n}", "ipopt", problem._source, opts)
+            return ca.nlpsol(f"ipopt_{n}", "ipopt", ipopt.source, opts)
         run(f"Ipopt stopped after {n} iterations", truncated)
     for n in (1, 2, 5):     # the planner's bounded cycle (solver.mode rti) with n steps
-        run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", lambda n=n: problem.rti_solver(n))
+        run(f"SQP real-time iteration, piqp, {n} step{'s' if n > 1 else ''}", lambda n=n: ipopt.rti_solver(n))
     # the stage form (horizon.interval_end prediction): the same point, each interval reading its end
     # at the Euler step; a plan's cost and violation are measured on the problem above (the same on
     # a plan that meets the dynamics)
     stage = DCCProblem(problem.robot, settings.replace(**{"horizon.interval_end": "prediction",
                                                           "solver.rti_qp": "hpipm"}))
+    stage_ipopt = IpoptSolver(stage)
     for n in (1, 3, 5):
         run(f"SQP real-time iteration, HPIPM on the stage form, {n} step{'s' if n > 1 else ''}",
-            lambda n=n: stage.rti_solver(n))
+            lambda n=n: stage_ipopt.rti_solver(n))
     # fatrop fixes the initial state by rows (core/fatrop_nlp.py): the shifted start's first knot is chi0
     for compiled, mu in ((False, None), (True, None), (True, 1e-2)):
         fatrop_options = {"print_level": 0, "max_iter": 400, "tol": 1e-3, **({"mu_init": mu} if mu else {})}

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass
 import casadi as ca
 import numpy as np
 
-from ..core.complementarity import ComplementarityParameters, normal_complementarity, normal_residual
+from ..core.problem.complementarity import ComplementarityParameters, normal_complementarity, normal_residual
 from ..core.settings import Settings
 
 GRAVITY = -9.81  # g [m/s^2], eq. (78)

@@ -17,16 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.contact_state import feet_down, load_threshold, touchdowns
-from ..core.goal_monitor import GoalMonitor
-from ..core.kinematic_robot import KinematicRobot
-from ..core.ocp import DCCProblem
-from ..core.plan_data import BaseSample, JointSample
-from ..core.planner_state import standing_state, state_from_configuration, state_from_estimate
-from ..core.planning_core import PlanningCore, check_values
-from ..core.real_time import PlanFollower, RealTimeRecord, knots_spanned
-from ..core.receding_horizon import Goal, mode_search_text
-from ..core.robot_model import STANDARD_GRAVITY
+from ..core.model.contact_state import feet_down, load_threshold, touchdowns
+from ..core.planning.goal_monitor import GoalMonitor
+from ..core.model.kinematic_robot import KinematicRobot
+from ..core.problem.ocp import DCCProblem
+from ..core.planning.plan_data import BaseSample, JointSample
+from ..core.planning.planner_state import standing_state, state_from_configuration, state_from_estimate
+from ..core.planning.planning_core import PlanningCore, check_values
+from ..core.planning.real_time import PlanFollower, RealTimeRecord, knots_spanned
+from ..core.planning.references import Goal
+from ..core.planning.mode_search import mode_search_text
+from ..core.model.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 
 
@@ -169,7 +170,7 @@ class WalkLog:
         """Every output of a plan, logged at `log_time_ns` (when the robot takes it up), stamped with
         the state's time it was planned from."""
         from msg_conversion.plan import plan_messages
-        from ..core.planning_core import sole_placements
+        from ..core.planning.planning_core import sole_placements
         for topic, msg in plan_messages(plan, sole_placements(self.problem, plan)).items():
             self.log.write(topic, msg, log_time_ns, plan.stamp_ns)
 
@@ -301,7 +302,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         # the first plan: from a shipped plan (plan_library) or the cold start, and what it took
         "first_plan_s": rec.solve_time_s[0] if rec.solve_time_s else None,
         "first_plan_attempts": rec.attempts[0] if rec.attempts else [],
-        # the stalled cycles' mode searches (receding_horizon._mode_search): how often, how often kept
+        # the stalled cycles' mode searches (mode_search.ModeSearch.search): how often, how often kept
         "mode_searches": len(rec.mode_searches), "mode_searches_kept": sum(bool(m["kept"]) for m in rec.mode_searches),
         "mode_search_cycles": rec.mode_searches,
         # each failed cycle's solves in turn (receding_horizon.plan: warm, without multipliers, recovery)
@@ -313,8 +314,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             timing.wall_time_to_goal_s = t
         summary.update(timing.summary())
         # what the robot did: its own contact points under the forces the plans it followed command,
-        # at every knot and between them (RecedingHorizonPlanner.between_knots on the executed states)
-        slip, product, _ = planner.between_knots(np.array(rec.states))
+        # at every knot and between them (PlanChecker.between_knots on the executed states)
+        slip, product, _ = planner.checker.between_knots(np.array(rec.states))
         summary["executed"] = {"max_loaded_slip_speed_m_s": slip, "max_contact_product_N_m": max(product, 0.0)}
     if walk_log is not None:
         walk_log.close()
@@ -329,26 +330,27 @@ def _record(rec: WalkRecord, cycle: int, result, wall_s: float | None = None) ->
     """One cycle's solve in the walk's record."""
     sol = result.solution
     rec.solve_time_s.append(sol.solve_time_s if wall_s is None else wall_s)
-    rec.function_time_s.append(sol.extra.get("function_time_s", float("nan")))
-    rec.inertia_corrections.append(sol.extra.get("inertia_corrections", 0))
-    rec.shift_time_s.append(sol.extra.get("shift_time_s", 0.0))
+    report = sol.report
+    rec.function_time_s.append(report.function_time_s)
+    rec.inertia_corrections.append(report.inertia_corrections)
+    rec.shift_time_s.append(report.tail.time_s if report.tail is not None else 0.0)
     rec.iterations.append(sol.iterations)
     rec.status.append(sol.status)
     rec.checks.append(result.check)
     rec.success.append(sol.success)
-    rec.attempts.append(list(sol.extra.get("attempts", [])))
+    rec.attempts.append(list(report.attempts))
     rec.plans.append(sol.X)
-    if "mode_search" in sol.extra:
-        rec.mode_searches.append({"cycle": cycle, **sol.extra["mode_search"]})
+    if report.mode_search is not None:
+        rec.mode_searches.append({"cycle": cycle, **report.mode_search.as_dict()})
 
 
 def _cycle_line(cycle: int, t: float, result, solve_s: float, dist: float, yaw_err: float, rec: WalkRecord,
                 extra: str = "") -> str:
     sol = result.solution
-    tail = f"  tail {sol.extra['shift_iterations']} it ({sol.extra['shift_held']} held, violation " \
-        f"{sol.extra.get('shift_violation', float('nan')):.2g})" if "shift_iterations" in sol.extra else ""
-    if "mode_search" in sol.extra:
-        tail += "  " + mode_search_text(sol.extra["mode_search"])
+    shift, search = sol.report.tail, sol.report.mode_search
+    tail = f"  tail {shift.iterations} it ({shift.held} held, violation {shift.violation:.2g})" if shift else ""
+    if search is not None:
+        tail += "  " + mode_search_text(search.as_dict())
     if not sol.success:
         tail += "  attempts: " + ", ".join(rec.attempts[-1])
     return (f"cycle {cycle + 1:3d}  t {t:5.1f} s  solve {solve_s:6.2f} s  it {sol.iterations:4d}  "

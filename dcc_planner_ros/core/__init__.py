@@ -1,2 +1,4 @@
-"""The planning core: robot model, symbolic model, complementarity, the DCC problem, the planner and its
-plan data. It imports no ROS package at all (test_core_without_ros.py)."""
+"""The planning core, in four rooms that import only the rooms before them: model (the robot),
+problem (the DCC problem from named terms), solvers (built from a problem), planning (the policies
+and the receding-horizon loop), with settings beside them. It imports no ROS package at all
+(test_core_without_ros.py)."""

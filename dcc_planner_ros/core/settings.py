@@ -28,7 +28,7 @@ from typing import Any, Iterator, Mapping, get_args, get_origin, get_type_hints
 
 import yaml
 
-from .complementarity import NORMAL_KINDS, PLANAR_KINDS
+from .problem.complementarity import NORMAL_KINDS, PLANAR_KINDS
 
 NODE_NAME = "dcc_planner"
 # the groups the node reads; walk.* and toy.* are the command line's (walk, demo, toy)
@@ -346,6 +346,20 @@ class ModeSearchSettings:
 
 
 @dataclass(frozen=True)
+class CheckSettings:
+    """What a plan may have at most, at and between knots: the walk's physics checks (plan_checks)."""
+
+    max_loaded_slip_speed: float = param(0.01, "a loaded contact point's planar speed", unit="m/s", lo=0.0, hi=10.0)
+    max_contact_product: float = param(0.02, "h n^T f of a contact point (eq. 8): 2 N at 1 cm", unit="N m",
+                                       lo=0.0, hi=100.0)
+    max_com_error: float = param(1e-4, "the CoM state off the joints' CoM (numeric Pinocchio)", unit="m",
+                                 lo=0.0, hi=1.0)
+    max_friction_violation: float = param(1e-3, "|f_t| - mu f_n of a contact force (eq. 49)", unit="N",
+                                          lo=0.0, hi=100.0)
+    substeps: int = param(8, "samples per interval of the check between knots", lo=1, hi=1000)
+
+
+@dataclass(frozen=True)
 class WalkSettings:
     """The receding-horizon loop and when a goal counts as reached."""
 
@@ -395,15 +409,19 @@ class ToySettings:
 class Settings:
     """Everything the planner reads from a params file."""
 
+    # the robot and the problem, eqs. (23)-(76)
     robot: RobotSettings = field(default_factory=RobotSettings)
     horizon: HorizonSettings = field(default_factory=HorizonSettings)
     contact: ContactSettings = field(default_factory=ContactSettings)
     limits: LimitSettings = field(default_factory=LimitSettings)
     weights: WeightSettings = field(default_factory=WeightSettings)
     targets: TargetSettings = field(default_factory=TargetSettings)
+    # how it is solved, searched, checked and walked (core.solvers, core.planning)
     solver: SolverSettings = field(default_factory=SolverSettings)
     mode_search: ModeSearchSettings = field(default_factory=ModeSearchSettings)
+    checks: CheckSettings = field(default_factory=CheckSettings)
     walk: WalkSettings = field(default_factory=WalkSettings)
+    # the node, and the toy problem of the report's section 2
     node: NodeSettings = field(default_factory=NodeSettings)
     toy: ToySettings = field(default_factory=ToySettings)
 

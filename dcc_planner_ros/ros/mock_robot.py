@@ -39,8 +39,8 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from msg_conversion.plan import base_trajectory_to_arrays, joint_trajectory_to_arrays, plan_from_messages
 from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, stamp_to_ns
 
-from ..core.kinematic_robot import KinematicRobot
-from ..core.robot_model import RobotModel
+from ..core.model.kinematic_robot import KinematicRobot
+from ..core.model.robot_model import RobotModel
 from ..core.settings import Settings
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -34,8 +34,8 @@ from msg_conversion.plan import plan_messages
 from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from_pose, joint_state_to_joints,
                                   odometry_to_base, stamp_to_ns)
 
-from ..core.planning_core import PlanningCore, sole_placements
-from ..core.receding_horizon import Goal
+from ..core.planning.planning_core import PlanningCore, sole_placements
+from ..core.planning.references import Goal
 from ..core.settings import NODE_GROUPS, NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
 from .mcap_log import McapLog
 from .node_topics import OUTPUT_TOPICS, declare_topics

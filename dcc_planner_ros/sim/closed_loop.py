@@ -27,14 +27,15 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from ..core.contact_state import feet_down, load_threshold
-from ..core.goal_monitor import GoalMonitor
-from ..core.plan_data import BaseSample, JointSample
-from ..core.plan_output import plan_data, standing_states
-from ..core.planning_core import PlanningCore
-from ..core.real_time import RealTimeRecord, knots_spanned
-from ..core.receding_horizon import Goal, mode_search_text
-from ..core.robot_model import STANDARD_GRAVITY
+from ..core.model.contact_state import feet_down, load_threshold
+from ..core.planning.goal_monitor import GoalMonitor
+from ..core.planning.plan_data import BaseSample, JointSample
+from ..core.planning.plan_output import plan_data, standing_states
+from ..core.planning.planning_core import PlanningCore
+from ..core.planning.real_time import RealTimeRecord, knots_spanned
+from ..core.planning.references import Goal
+from ..core.planning.mode_search import mode_search_text
+from ..core.model.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
 from .physics_model import PhysicsModel
 from .plan_reference import PlanReference
@@ -221,8 +222,8 @@ def run_sim(settings: Settings, goal: Goal, max_cycles: int, progress=print, log
                 "max_complementarity_residual": r.check.max_complementarity_residual,
                 "max_com_consistency_error": r.check.max_com_consistency_error}
         tail = ""
-        if "mode_search" in r.solution.extra:    # a stalled cycle's search (receding_horizon._mode_search)
-            info["mode_search"] = dict(r.solution.extra["mode_search"])
+        if r.solution.report.mode_search is not None:    # a stalled cycle's search (mode_search.ModeSearch.search)
+            info["mode_search"] = r.solution.report.mode_search.as_dict()
             tail = "  " + mode_search_text(info["mode_search"])
         result.cycles.append(info)
         progress(f"sim cycle {cycle:3d}  t {body.t:5.1f} s  {r.solution.status[:22]:22s} solve {solve_wall:6.2f} s  "

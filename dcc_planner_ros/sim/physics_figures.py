@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.contact_state import load_threshold, touchdowns
-from ..core.robot_model import STANDARD_GRAVITY
+from ..core.model.contact_state import load_threshold, touchdowns
+from ..core.model.robot_model import STANDARD_GRAVITY
 from .closed_loop import FALLEN, SimResult
 
 

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from ..core.robot_model import (GRAVITY, RobotModel, quat_from_rotation, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz,
+from ..core.model.robot_model import (GRAVITY, RobotModel, quat_from_rotation, quat_wxyz_to_xyzw, quat_xyzw_to_wxyz,
                                 rotation_from_quat)
 
 MIN_INERTIA = 1e-6

@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..core.plan_data import PlanData
-from ..core.robot_model import RobotModel
+from ..core.planning.plan_data import PlanData
+from ..core.model.robot_model import RobotModel
 from .whole_body_qp import WholeBodyQP, WholeBodyReference
 
 STANCE_HEIGHT = 1e-3

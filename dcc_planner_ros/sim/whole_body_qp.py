@@ -26,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 from proxsuite import proxqp
 
-from ..core.planner_state import balanced_forces
-from ..core.robot_model import RobotModel
+from ..core.planning.planner_state import balanced_forces
+from ..core.model.robot_model import RobotModel
 from .physics_model import bounded_inertias
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

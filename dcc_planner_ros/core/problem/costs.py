@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 
 from .complementarity import lowest_point_weights
-from .robot_model import STANDARD_GRAVITY
+from ..model.robot_model import STANDARD_GRAVITY
 
 
 def centroid(points):

@@ -19,7 +19,9 @@ import dataclasses
 
 import numpy as np
 
-from .ocp import DCCProblem, References
+from ..problem.ocp import DCCProblem
+
+from ..problem.layout import References
 from .planner_state import standing_state
 
 M = np.diag([1.0, -1.0, 1.0])
@@ -142,7 +144,8 @@ class Mirror:
 
     def plan(self, w: np.ndarray) -> np.ndarray:
         """A plan's decision vector, knot by knot."""
-        X, U = self.problem.unpack(w)
+        plan = self.problem.unpack(w)
+        X, U = plan.X, plan.U
         sign = self.quaternion_sign(X[0])
         return self.problem.pack(np.array([self.state(x, sign) for x in X]),
                                  np.array([self.control(u, sign) for u in U]))

@@ -29,12 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .contact_state import load_threshold
+from ..model.contact_state import load_threshold
 from .mirror import Mirror
-from .ocp import REF_RELAXATION, DCCProblem, References, Solution
+from ..problem.layout import REFERENCE, TRACKED_REFERENCES, References
+from ..problem.ocp import DCCProblem
+from ..solvers.solution import Solution
 from .planner_state import standing_state
-from .robot_model import GRAVITY
-from .settings import CONFIG_DIR
+from ..model.robot_model import GRAVITY
+from ..settings import CONFIG_DIR
 
 PLANS_DIR = CONFIG_DIR / "plans"
 """Where the shipped plans are (package data beside the params files)."""
@@ -74,7 +76,7 @@ def problem_fingerprint(problem: DCCProblem) -> str:
         x = chi + 1e-2 * rng.standard_normal(problem.nx)
         x1 = chi + 1e-2 * rng.standard_normal(problem.nx)
         u = 1e-1 * rng.standard_normal(problem.nu)
-        g, cost = problem.interval(x, u, x1, ref, problem.frame_weights[k])
+        g, cost = problem.interval(x, u, x1, ref, problem.knot_weights[k])
         values += [np.asarray(g).ravel(), np.asarray(cost).ravel()]
     values += [problem.x_lb, problem.x_ub, problem.u_lb, problem.u_ub, problem.g_block_lb, problem.g_block_ub]
     v = np.concatenate(values)
@@ -113,11 +115,9 @@ class Entry:
 
 
 def _relative_references(vector: np.ndarray, centroid: np.ndarray) -> np.ndarray:
-    """The references with the centroid target relative to the centroid, up to the relaxation: without
-    the continuations' parameters (relaxation, sliding gate and its load), the horizon-end ones
-    (com_target, finish) and the right foot's own heading target (a first plan's is both feet's),
-    the vector's last entries."""
-    v = np.array(vector[:REF_RELAXATION], dtype=float)
+    """The tracked references (layout.TRACKED_REFERENCES, the centroid target first) with the centroid
+    target relative to the centroid."""
+    v = np.array(REFERENCE.pick(vector, TRACKED_REFERENCES), dtype=float)
     v[:2] -= centroid
     return v
 
@@ -171,8 +171,10 @@ class PlanLibrary:
         if not self.entries:
             return None
         want = np.asarray(refs.centroid_target[:2]) - centroid
-        best = max(self.entries, key=lambda e: float(np.dot(want, e.references[:2] - e.centroid)
-                                                     / (np.linalg.norm(e.references[:2] - e.centroid) + 1e-12)))
+        def heading(e: Entry) -> np.ndarray:
+            return REFERENCE.get_np(e.references, "centroid_target") - e.centroid
+
+        best = max(self.entries, key=lambda e: float(np.dot(want, heading(e)) / (np.linalg.norm(heading(e)) + 1e-12)))
         return best, self._guess(best, centroid)
 
     def lateral_image(self, entry: Entry, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
@@ -209,16 +211,14 @@ class PlanLibrary:
         """The foot whose load first falls under contact_state's threshold along the entry's plan (the
         foot that steps first), or None if neither does."""
         P = self.problem
-        X, _ = P.unpack(entry.w)
-        fz = P.X.get_np(X, "f")[:, 2, :]
+        fz = P.unpack(entry.w).state("f")[:, 2, :]
         threshold = load_threshold(P.robot.mass)
         first = {foot: np.flatnonzero(fz[:, idx].sum(axis=1) < threshold) for foot, idx in P.feet_index.items()}
         return min(((k[0], foot) for foot, k in first.items() if k.size), default=(None, None))[1]
 
     def _guess(self, entry: Entry, centroid: np.ndarray) -> Solution:
         w = self._translated(entry, centroid - entry.centroid)
-        X, U = self.problem.unpack(w)
-        return Solution.unsolved(w, X, U, entry.lam_g.copy(), entry.lam_x.copy(), f"library {entry.name}")
+        return Solution.unsolved(self.problem.unpack(w), entry.lam_g.copy(), entry.lam_x.copy(), f"library {entry.name}")
 
     def match(self, chi: np.ndarray, refs: References, centroid: np.ndarray) -> tuple[Entry, Solution] | None:
         """The nearest entry for a solve from chi with refs, as a guess moved under the robot, or None."""

@@ -65,14 +65,11 @@ def stage_order(problem) -> StageOrder:
     """Per stage k: the defect of interval k (x_{k+1}), then the initial-state rows (k = 0) or the
     knot rows of x_k read at the end of interval k - 1 (k >= 1), then the interval rows of (x_k, u_k)."""
     N, nx, n_block = problem.N, problem.nx, problem.n_g_block
-    gs = problem.g_slices
-    rows = {name: np.arange(gs[name].start, gs[name].stop) for name in gs}
-    knot = np.r_[rows["kinematics"], rows["ineq"]]
-    interval = np.r_[rows["momentum"], rows["complementarity"]]
+    defect, knot, interval = problem.rows.stage_split()
     origin: list[int] = []
     for k in range(N + 1):
         if k < N:
-            origin += list(k * n_block + rows["defect"])
+            origin += list(k * n_block + defect)
         origin += [-1] * nx if k == 0 else list((k - 1) * n_block + knot)
         if k < N:
             origin += list(k * n_block + interval)
@@ -93,7 +90,7 @@ def horizon_expressions(problem) -> tuple[ca.Function, StageOrder]:
     for k in range(N):
         o = k * step
         g_k, c_k = problem.interval(w[o:o + nx], w[o + nx:o + step], w[o + step:o + step + nx], refs,
-                                    problem.frame_weights[k])
+                                    problem.knot_weights[k])
         rows.append(g_k)
         costs.append(c_k)
     g = ca.vertcat(*rows, w[:nx] - chi0)[order.stacked()]
@@ -141,7 +138,7 @@ def fatrop_functions(problem) -> tuple[list[ca.Function], StageOrder]:
 @dataclass
 class FatropSolver:
     """fatrop on the stage form: call with the problem's solver arguments (those of
-    ``DCCProblem.solve_arguments``); returns the result in the problem's order.
+    ``HorizonSolver.arguments``); returns the result in the problem's order.
 
     `compiled`: fatrop calls the compiled library of fatrop_functions; without, CasADi differentiates
     the horizon's SX expressions (horizon_expressions) itself, in its virtual machine."""

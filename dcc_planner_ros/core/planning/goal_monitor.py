@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .settings import WalkSettings
+from ..settings import WalkSettings
 
 
 def within_tolerance(walk: WalkSettings, distance: float, yaw_error: float) -> bool:

@@ -113,19 +113,50 @@ def dcc_difference_residual(prm: ComplementarityParameters, phi, phi_next, dt: f
     return np.maximum(np.asarray(g, float).ravel() - ub, 0.0)
 
 
+def interval_normal_rows(kind: str, discretization: str, prm: ComplementarityParameters, dt: float,
+                         start: tuple, end: tuple) -> list[tuple[str, object]]:
+    """A contact point's normal condition over one interval as the whole-body problem imposes it
+    (STATE_AT_INTERVAL_END, DCC_DISCRETIZATIONS): rows r <= 0, as (term name, r).
+
+    `start` and `end` are (h, n^T f, h', (n^T f)') at the interval's start and end, the rates under
+    the interval's control (normal_rates). Written once for both readers: CasADi expressions give the
+    NLP's rows (ocp), numbers give a plan's residuals (:func:`interval_normal_residual`)."""
+    if kind == "dcc" and discretization == "difference":                   # (14), between knots
+        g, _, ub = dcc_difference(prm, complementarity_product(*start[:2]), complementarity_product(*end[:2]), dt)
+        return [("normal", g - ub)]
+    g, _, ub = normal_complementarity(kind, prm, *(end if STATE_AT_INTERVAL_END[kind] else start))
+    rows = [("normal", g - ub)]                                            # (9), (14), (21)
+    if kind == "dcc" and discretization == "both_ends":      # (14) at the interval's end too
+        g, _, ub = normal_complementarity("dcc", prm, *end)
+        rows.append(("normal_interval_end", g - ub))
+    return rows
+
+
+def has_invariant_row(kind: str, discretization: str) -> bool:
+    """Whether the variant bounds DCC's invariant set h n^T f <= eps / K_bs at an interval's end
+    (:func:`invariant_row`): DCC on its rate, at every knot ("invariant") or at the last."""
+    return kind == "dcc" and discretization != "difference"
+
+
+def invariant_row(prm: ComplementarityParameters, configured: ComplementarityParameters, end: tuple, at):
+    """DCC's invariant set at an interval's end, h n^T f <= eps / K_bs (14), as a row r <= 0 where `at`
+    is 1, and the constant -1 where it is 0 (a knot the variant leaves to the rates); eps is `prm`'s
+    (relaxed by a continuation), K_bs the `configured` one's."""
+    phi = complementarity_product(*end[:2])
+    return at * (phi - prm.dcc_epsilon / configured.dcc_gain) - (1 - at)
+
+
 def interval_normal_residual(kind: str, discretization: str, prm: ComplementarityParameters, dt: float,
-                             h, f_n, h_dot, f_n_dot, h_next, f_n_next) -> np.ndarray:
-    """How far each point violates its normal condition over one interval, as the whole-body problem
-    imposes it (STATE_AT_INTERVAL_END, DCC_DISCRETIZATIONS), numerically: ``h``, ``f_n`` at the
-    interval's start, ``h_next``, ``f_n_next`` at its end, ``h_dot``, ``f_n_dot`` under its control."""
-    if kind == "dcc" and discretization == "difference":
-        return dcc_difference_residual(prm, h * f_n, h_next * f_n_next, dt)
-    if STATE_AT_INTERVAL_END[kind]:
-        return normal_residual(kind, prm, h_next, f_n_next, h_dot, f_n_dot)
-    r = normal_residual(kind, prm, h, f_n, h_dot, f_n_dot)
-    if kind == "dcc" and discretization == "both_ends":     # and at the interval's end
-        r = np.maximum(r, normal_residual(kind, prm, h_next, f_n_next, h_dot, f_n_dot))
-    return r
+                             start: tuple, end: tuple, last: bool = False) -> np.ndarray:
+    """How far each point violates its normal condition over one interval (0 where it holds),
+    numerically: the rows of :func:`interval_normal_rows`, and the invariant row where the variant has
+    one (at every knot with "invariant", else at the `last` interval's end). Each entry of `start` and
+    `end` may be an array over the points."""
+    start, end = (tuple(ca.DM(np.asarray(v, float).ravel()) for v in t) for t in (start, end))
+    rows = [r for _, r in interval_normal_rows(kind, discretization, prm, dt, start, end)]
+    if has_invariant_row(kind, discretization):
+        rows.append(invariant_row(prm, prm, end, 1.0 if discretization == "invariant" or last else 0.0))
+    return np.max([np.maximum(np.asarray(ca.DM(r), float).ravel(), 0.0) for r in rows], axis=0)
 
 
 class NormalCondition:

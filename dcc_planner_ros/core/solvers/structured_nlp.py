@@ -25,6 +25,7 @@ from __future__ import annotations
 import casadi as ca
 
 from .codegen import compile_functions
+from ..problem.layout import N_REFERENCE
 
 
 def _pad_columns(block: ca.MX, before: int, total: int) -> ca.MX:
@@ -73,7 +74,7 @@ def build_nlp_functions(problem, hessian: str) -> list[ca.Function]:
     lam_g = ca.MX.sym("lam_g", N * ng)
     Z = ca.horzcat(*[w[k * step:k * step + nz] for k in range(N)])
     R = ca.repmat(p, 1, N)
-    WF = ca.DM(problem.frame_weights).T
+    WF = ca.DM(problem.knot_weights).T
     G, C, JG, GC = jac.map(N, "serial")(Z, R, WF)
     f_total = ca.sum2(C)
     g_total = ca.vec(G)
@@ -115,12 +116,18 @@ def compiled_nlp_library(problem, hessian: str) -> str:
     return compiled
 
 
-def sqp_functions(problem) -> tuple[ca.Function, ca.Function, ca.Function]:
-    """(jac_fg, hess_lag, fg) from the problem's compiled library, as ``sqpmethod`` takes them: f, its
-    gradient, g and its Jacobian; the Lagrangian's Hessian (symmetric); f and g. With
-    ``solver.derivatives: casadi`` CasADi differentiates the horizon's expressions instead."""
-    from .ocp import N_REFERENCE
-    lib = problem._source
+def nlp_source(problem) -> str | dict:
+    """What Ipopt evaluates: the compiled library of the structured functions (``solver.derivatives:
+    structured``), or the horizon's SX expressions, which CasADi differentiates (``casadi``)."""
+    if problem.settings.solver.derivatives == "structured":
+        return compiled_nlp_library(problem, problem.settings.solver.hessian)
+    return problem.horizon_expressions()
+
+
+def sqp_functions(problem, lib: str | dict) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(jac_fg, hess_lag, fg) from the problem's NLP source `lib` (:func:`nlp_source`), as ``sqpmethod``
+    takes them: f, its gradient, g and its Jacobian; the Lagrangian's Hessian (symmetric); f and g.
+    With ``solver.derivatives: casadi`` CasADi differentiates the horizon's expressions instead."""
     if isinstance(lib, dict):
         x, p, f, g = lib["x"], lib["p"], lib["f"], lib["g"]
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ocp import DCCProblem
-from .robot_model import GRAVITY, STANDARD_GRAVITY
+from ..problem.layout import References
+from ..problem.ocp import DCCProblem, WHOLE_MOTION_TERMS
+from ..model.robot_model import GRAVITY, STANDARD_GRAVITY
 
 
 # a point carrying force this close to the ground is on it: the plans' constraints hold to 1e-4 [m]
@@ -131,3 +132,45 @@ def forces_at(problem: DCCProblem, X_plan: np.ndarray, t: float) -> np.ndarray:
     a = k - k0
     f0, f1 = problem.X.get_np(X_plan[k0], "f"), problem.X.get_np(X_plan[k0 + 1], "f")
     return (1 - a) * f0 + a * f1
+
+
+KNOT_BOUND_MARGIN = 1e-6
+"""How far beyond an initial state's own value a knot inequality it violates is widened, and the
+least violation that counts (knot_bounds_at)."""
+
+
+def knot_bounds_at(problem: DCCProblem, chi0: np.ndarray, refs: References) -> tuple[np.ndarray, np.ndarray]:
+    """lbg, ubg with each whole-motion inequality (53)-(56) that the initial state violates, or
+    that the first knot the state alone fixes violates, widened, in every interval, to that
+    value (KNOT_BOUND_MARGIN beyond it).
+
+    A knot's inequalities (49), (52)-(56) hold at the plans' knots but not always at an estimate:
+    measured in MuJoCo, TALOS's right foot landed with the feet 0.124 m apart in its frame
+    against (53)'s 0.13, and with both feet loaded no plan can widen that before a step, so
+    every solve from there was infeasible (8 cycles in a row). And the Euler step (37) makes the
+    first knot's momentum and CoM the state's own: h_1 = h_0 + dt h_dot(chi_0) by (39), with the
+    forces and points of chi_0, so a simulated state whose angular momentum grows past (56)'s
+    bound within 0.1 s has no plan either (measured: L_x -5.05 at the state, -5.31 at the first
+    knot, against 4.8). Widened only as far as those values, recomputed each cycle, the rows
+    bound the plan as before once the state meets them."""
+    s = problem.g_slices["knot_inequalities"]
+    # the first knot with no control: its momentum and CoM are the state's by (37), (39), (40);
+    # (with horizon.interval_end: prediction the rows read each one Euler step on)
+    first = chi0 + problem.dt * np.asarray(problem.dynamics(chi0, np.zeros(problem.nu))).ravel()
+    g = np.stack([np.asarray(problem.constraints["knot_inequalities"](
+        x, np.zeros(problem.nu), x, refs.vector(), problem.knot_weights[0])).ravel() for x in (chi0, first)])
+    lb, ub = problem.g_block_lb[s], problem.g_block_ub[s]
+    # (53)-(56) only: the feet's distance and heights, the CoM's height, the angular momentum, which
+    # a plan cannot always bring back within an interval; a cone (49) or a point's height (52) it can
+    whole = np.zeros(g.shape[1], dtype=bool)
+    for name in WHOLE_MOTION_TERMS:
+        whole[problem.rows.term_rows(name, within="knot_inequalities")] = True
+    g_low, g_high = g.min(axis=0), g.max(axis=0)
+    low = whole & (g_low < lb - KNOT_BOUND_MARGIN)          # by more than rounding
+    high = whole & (g_high > ub + KNOT_BOUND_MARGIN)
+    if not (low.any() or high.any()):
+        return problem.lbg, problem.ubg
+    lb_block, ub_block = problem.g_block_lb.copy(), problem.g_block_ub.copy()
+    lb_block[s] = np.where(low, g_low - KNOT_BOUND_MARGIN, lb)
+    ub_block[s] = np.where(high, g_high + KNOT_BOUND_MARGIN, ub)
+    return np.tile(lb_block, problem.N), np.tile(ub_block, problem.N)

@@ -25,13 +25,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ocp import DCCProblem, Solution, shifted_plan
+from ..problem.ocp import DCCProblem
+
+from ..solvers.solution import Solution
+
+from ..problem.plan import shifted_plan
 from .plan_data import BaseSample, JointSample, PlanData
 from .plan_output import plan_data, standing_states
 from .planner_state import forces_at, state_from_estimate
 from .receding_horizon import Goal, PlanCheck, RecedingHorizonPlanner
-from .robot_model import RobotModel
-from .settings import Settings
+from ..model.robot_model import RobotModel
+from ..settings import Settings
 
 
 @dataclass
@@ -41,7 +45,7 @@ class CycleResult:
     X: np.ndarray             # the states and controls the references come from (standing: chi, at rest)
     U: np.ndarray
     solution: Solution        # this cycle's solve, converged or not
-    check: PlanCheck          # its checks at every knot (receding_horizon.RecedingHorizonPlanner.check)
+    check: PlanCheck          # its checks at every knot (plan_checks.PlanChecker.check)
 
 
 def check_values(check: PlanCheck) -> dict:
@@ -61,14 +65,15 @@ class PlanningCore:
     def __init__(self, settings: Settings, problem: DCCProblem | None = None, abort: threading.Event | None = None):
         self.settings = settings
         self.problem = problem or DCCProblem(RobotModel(settings.robot), settings)
-        if abort is not None:
-            self.problem.abort = abort
         self.planner = RecedingHorizonPlanner(self.problem)
-        # built before the first goal arrives, not in the first cycles: the shipped first plans, and the
-        # feasible shift's tail problem (about 100 MB and a second, in the first warm cycle otherwise)
+        if abort is not None:
+            self.planner.solver.abort = abort
+        # built before the first goal arrives, not in the first cycles: the Ipopt solver and its compiled
+        # NLP, the shipped first plans, and the feasible shift's tail problem (about 100 MB and a second,
+        # in the first warm cycle otherwise)
+        _ = self.planner.solver.ipopt
         _ = self.planner.library
-        if settings.solver.shift == "feasible":
-            self.problem.tail_problem()
+        self.planner.warm_start.prepare()
         self.last_plan = None           # (X, U, stamp_ns) of the last converged solve
         self.last_cycle_ns = None       # the stamp of the previous cycle's state
         self.failures = 0
@@ -122,7 +127,7 @@ class PlanningCore:
         info = {"state_stamp_ns": int(stamp_ns), "success": sol.success, "status": sol.status,
                 "solve_time_s": round(sol.solve_time_s, 4),
                 "iterations": sol.iterations, "distance_to_goal_m": round(dist, 4),
-                "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.extra.get("attempts", [])),
+                "yaw_error_rad": round(yaw_err, 4), "attempts": ",".join(sol.report.attempts),
                 **check_values(check)}
         if sol.success and np.all(np.isfinite(sol.w)):
             self.failures = 0

@@ -32,19 +32,17 @@ from .structured_nlp import sqp_functions
 class StageRTI:
     """`steps` SQP steps of the problem's NLP, each QP solved by HPIPM on the stage form."""
 
-    def __init__(self, problem, steps: int, qp_iterations: int = 30, eigen_floor: float = 1e-4):
+    def __init__(self, problem, source, steps: int, qp_iterations: int = 30, eigen_floor: float = 1e-4):
         if problem.settings.horizon.interval_end != "prediction":
             raise ValueError("the Riccati QP needs the stage form: horizon.interval_end prediction")
         self.steps, self.eigen_floor = steps, eigen_floor
         N, nx, nu, nb = problem.N, problem.nx, problem.nu, problem.n_g_block
         self.n_w, step = problem.n_w, nx + nu
-        rows = {k: np.arange(v.start, v.stop) for k, v in problem.g_slices.items()}
-        knot_rows = np.r_[rows["kinematics"], rows["ineq"]]           # rows of x_{k+1} in block k
-        interval_rows = np.r_[rows["momentum"], rows["complementarity"]]
+        defect, knot_rows, interval_rows = problem.rows.stage_split()   # knot_rows: of x_{k+1} in block k
         perm, sign = [], []
         for k in range(N + 1):
             if k < N:
-                perm += list(k * nb + rows["defect"])
+                perm += list(k * nb + defect)
                 sign += [-1.0] * nx
             if k >= 1:
                 perm += list((k - 1) * nb + knot_rows)
@@ -58,7 +56,7 @@ class StageRTI:
             raise AssertionError("the stage order is not a permutation of the NLP's rows")
         ng = [len(interval_rows)] + [len(knot_rows) + len(interval_rows)] * (N - 1) + [len(knot_rows)]
 
-        self.jac_fg, self.hess_lag, self.fg = sqp_functions(problem)
+        self.jac_fg, self.hess_lag, self.fg = sqp_functions(problem, source)
         # the Jacobian's nonzeros in the stage order: an index map computed once on its pattern
         J_sp = self.jac_fg.sparsity_out(3)
         index = ca.DM(J_sp, np.arange(J_sp.nnz(), dtype=float))

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .settings import RobotSettings, SettingsError
+from ..settings import RobotSettings, SettingsError
 
 STANDARD_GRAVITY = 9.81                               # |g| [m/s^2]
 GRAVITY = np.array([0.0, 0.0, -STANDARD_GRAVITY])   # g_vec [m/s^2], world frame

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematic_robot import KinematicRobot
+from ..model.kinematic_robot import KinematicRobot
 from .plan_data import BaseSample, JointSample, PlanData
 
 

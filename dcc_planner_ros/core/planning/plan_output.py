@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .contact_state import GROUND_HEIGHT, load_threshold, touchdowns
-from .ocp import DCCProblem
+from ..model.contact_state import GROUND_HEIGHT, load_threshold, touchdowns
+from ..problem.ocp import DCCProblem
 from .plan_data import PlanData
-from .robot_model import quat_rate_map
+from ..model.robot_model import quat_rate_map
 
 
 def planned_footsteps(problem: DCCProblem, X: np.ndarray) -> list[tuple[str, float, float, float, float]]:

@@ -1,0 +1,1 @@
+"""The robot: its Pinocchio model, its symbolic CasADi twin (CoM, CMM, contact points), the contact state."""

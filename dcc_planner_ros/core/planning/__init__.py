@@ -1,0 +1,1 @@
+"""The planning policies (references, warm and cold starts, mode search, plan checks) and the loop."""
