@@ -15,8 +15,8 @@ from trajectory_msgs.msg import (JointTrajectory, JointTrajectoryPoint, MultiDOF
                                  MultiDOFJointTrajectoryPoint)
 from visualization_msgs.msg import Marker, MarkerArray
 
-from dcc_planner_ros.core.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
-from dcc_planner_ros.core.robot_model import quat_from_yaw
+from dcc_planner_ros.core.planning.plan_data import PlanData  # noqa: F401  (the core's plan, converted here)
+from dcc_planner_ros.core.model.robot_model import quat_from_yaw
 
 from .state import stamp_to_ns
 

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from dcc_planner_ros.core.plan_data import BaseSample, JointSample  # noqa: F401  (the core's samples, filled here)
+from dcc_planner_ros.core.planning.plan_data import BaseSample, JointSample  # noqa: F401  (the core's samples, filled here)
 
 QUATERNION_NORM_TOLERANCE = 0.01
 """A quaternion whose norm is within this of 1 is normalised; farther, it is rejected."""
