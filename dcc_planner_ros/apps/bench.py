@@ -23,19 +23,27 @@ from ..core.model.symbolic_model import SymbolicModel
 from .model_check import random_configuration
 
 
+INSTRUCTION_SETS = ("sse4_2", "avx", "avx2", "fma", "avx512f")
+"""The CPU's vector extensions a results table names (the compiled functions use none of them:
+core/solvers/codegen.py; the solver's linear algebra may)."""
+
+
 def machine() -> dict:
-    """Cores and CPU model of this machine."""
-    cpu = platform.processor() or ""
+    """Cores, CPU model and its vector extensions, architecture and versions of this machine."""
+    cpu, flags = "", set()
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("model name"):
+                if line.startswith("model name") and not cpu:
                     cpu = line.split(":", 1)[1].strip()
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
                     break
     except OSError:
         pass
-    return {"cores": os.cpu_count(), "cpu": cpu, "python": platform.python_version(),
-            "casadi": ca.__version__, "pinocchio": pin.__version__}
+    return {"cores": os.cpu_count(), "cpu": cpu or platform.processor(), "architecture": platform.machine(),
+            "instruction_sets": [name for name in INSTRUCTION_SETS if name in flags],
+            "python": platform.python_version(), "casadi": ca.__version__, "pinocchio": pin.__version__}
 
 
 def _median_time(fn, repeats: int, inner: int) -> float:

@@ -280,7 +280,8 @@ def cmd_plans(args) -> int:
         return 2
     records = build_plan_library(settings, args.direction, Path(args.out) if args.out else PLANS_DIR,
                                  guesses=Path(args.guesses) if args.guesses else None, mirror=args.mirror,
-                                 lift_off_grounded=args.lift_off_grounded, guess_direction=args.guess_direction)
+                                 lift_off_grounded=args.lift_off_grounded, guess_direction=args.guess_direction,
+                                 distances=args.distance)
     if args.json:
         Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
     return 0 if any(r["kept"] for r in records) else 1
@@ -410,7 +411,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "every second knot, whatever its load, and keep the cheapest plan that passes "
                          "and lifts that foot "
                          "(by default only a foot the plan unloads under 10 %% of m|g|)")
-    pl.add_argument("--json", metavar="FILE", help="write one record per direction as JSON to FILE")
+    pl.add_argument("--distance", action="append", type=float, metavar="M",
+                    help="solve the cold start towards a goal this far (repeatable) and record each distance "
+                         "(default: the first of 1, 0.5 and 2 m that converges, recorded alone)")
+    pl.add_argument("--json", metavar="FILE", help="write one record per direction (and distance) as JSON to FILE")
     pl.set_defaults(func=cmd_plans)
 
     sub.add_parser("node", help="the planner node (also planner_node for ros2 run); takes --ros-args", add_help=False)

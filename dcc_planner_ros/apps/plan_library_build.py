@@ -36,7 +36,8 @@ LIFT_OFF_EVERY = 2     # the lift-off continuations' first knots: every second o
 
 def build_plan_library(settings: Settings, names: list[str] | None = None, folder: Path = PLANS_DIR,
                        progress=print, guesses: Path | None = None, mirror: bool = False,
-                       lift_off_grounded: bool = False, guess_direction: str | None = None) -> list[dict]:
+                       lift_off_grounded: bool = False, guess_direction: str | None = None,
+                       distances: list[float] | None = None) -> list[dict]:
     """Solve and write one entry per direction name (default: all of plan_library.DIRECTIONS) to
     ``folder/<robot>-<direction>.npz``, each by the cold start or from the same direction's entry in
     `guesses`; with `mirror`, a direction that has a mirror image (right for left) from that image's
@@ -44,18 +45,26 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
     that takes no step has each foot's lift-off continuation tried (_lifted_off); with
     `guess_direction`, every direction from that direction's entry in `guesses` (a plan of the same
     problem is a feasible start whatever its goal: TALOS's `ahead` plan at 0.14 s knots, measured,
-    came from its `left` one and not from its own at 0.1 s); returns one record per direction."""
+    came from its `left` one and not from its own at 0.1 s); returns one record per direction. With
+    `distances`, every one of them is solved and recorded (a record per direction and distance: the
+    cold start's table), the entry kept from the first that passes; else the first of GOAL_DISTANCES
+    that passes is kept and recorded."""
     settings = settings.replace(**{"solver.plan_library": ""})     # each one a cold start
     problem = DCCProblem(RobotModel(settings.robot), settings)
     fingerprint = problem_fingerprint(problem)
     folder.mkdir(parents=True, exist_ok=True)
     chi = standing_state(problem)
+    planner = RecedingHorizonPlanner(problem)
+    _ = planner.solver.ipopt          # compiled (or loaded) before the first solve is timed
     records = []
     for name in names or list(DIRECTIONS):
         angle = DIRECTIONS[name]
         t0 = time.perf_counter()
-        for distance in GOAL_DISTANCES:
-            planner = RecedingHorizonPlanner(problem)
+        kept = None
+        for distance in distances or GOAL_DISTANCES:
+            if distances:
+                t0 = time.perf_counter()
+            planner.reset()              # each one a first plan
             c = planner.centroid(chi)
             # the goal as a user gives it, from the origin, with exact zeros: the cold start is sensitive
             # to its references (cold_start.ColdStart.cold_start), and a plan solved towards (1, 1e-17)
@@ -71,24 +80,32 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                 sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
             ok = _passes(check)
-            if ok:
+            if ok and kept is None:
                 sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}",
                                          grounded=lift_off_grounded)
+            record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status,
+                      "iterations": sol.iterations, "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok,
+                      "attempts": list(sol.report.attempts), "fingerprint": fingerprint}
+            progress(f"plans: {settings.robot.name} {name} ({distance} m): {sol.status}, {sol.iterations} iterations, "
+                     f"{record['solve_time_s']} s" + ("" if ok else " -- not kept" +
+                                                      (f" (checks {check})" if check is not None else "")))
+            if ok and kept is None:
+                kept = (sol, c, record)
+            if distances:
+                records.append(record)
+            elif ok:
                 break
-        record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status, "iterations": sol.iterations,
-                  "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok, "fingerprint": fingerprint}
+        if not distances:
+            records.append(record)
         path = folder / f"{settings.robot.name}-{name}.npz"
-        if ok:
+        if kept is not None:
+            sol, c, record = kept
             Entry(name=name, fingerprint=fingerprint, chi=chi, references=sol.report.references.vector(),
                   centroid=c, w=sol.w, lam_g=sol.lam_g, lam_x=sol.lam_x, iterations=sol.iterations,
                   solve_time_s=sol.solve_time_s).save(path)
             record["path"] = str(path)
         elif path.exists():
             path.unlink()           # a stale entry of this direction is not kept
-        progress(f"plans: {settings.robot.name} {name} ({distance} m): {sol.status}, {sol.iterations} iterations, "
-                 f"{record['solve_time_s']} s" + ("" if ok else " -- not kept" +
-                                                  (f" (checks {check})" if check is not None else "")))
-        records.append(record)
     return records
 
 

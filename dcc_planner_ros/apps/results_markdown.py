@@ -156,14 +156,21 @@ def commit() -> str:
     return sha + (" +changes" if dirty else "")
 
 
+def _instruction_sets(machine: dict) -> str:
+    """' (x86_64: avx, avx2, fma)', or '' for a record made before machines named them."""
+    if "architecture" not in machine:
+        return ""
+    return f" ({machine['architecture']}: {', '.join(machine.get('instruction_sets', [])) or 'none named'})"
+
+
 def section(suite: str, cases: list[dict], command: str, machine: dict, at: str, revision: str) -> str:
     """One suite's section: heading, how to reproduce it, and its table."""
     heads = [h for h, _ in COLUMNS[suite]]
     lines = [f"<!-- suite: {suite} -->", f"## {TITLES[suite]}", "",
              f"- command: `{command}`",
              f"- commit: `{revision}`, measured {at}",
-             f"- machine: {machine['cores']} cores, {machine['cpu']}; Python {machine['python']}, "
-             f"CasADi {machine['casadi']}, Pinocchio {machine['pinocchio']}", "",
+             f"- machine: {machine['cores']} cores, {machine['cpu']}{_instruction_sets(machine)}; "
+             f"Python {machine['python']}, CasADi {machine['casadi']}, Pinocchio {machine['pinocchio']}", "",
              "| " + " | ".join(heads) + " |",
              "|" + "|".join("---" for _ in heads) + "|"]
     lines += ["| " + " | ".join(row(suite, c)) + " |" for c in cases]
@@ -178,6 +185,12 @@ table was made from. Times are wall-clock medians on the machine named, whose 2 
 with other work: they vary by tens of percent from run to run. A cycle's budget is CPU time, which
 sharing the cores also stretches, so a walk whose cycles come near it (the physics walks) can end
 differently from one run to the next. What each column means is in docs/design.md, "Figures".
+The compiled NLP functions are built for the architecture's baseline, without -march and with no
+fused multiply-add (core/solvers/codegen.py): they compute the same doubles on every x86-64 CPU.
+The machine line names the CPU's vector extensions; a table without them was measured before the
+machines named them, on the same 2-core AMD EPYC (avx, avx2, fma; no AVX-512). The shipped first
+plans (config/plans) were solved on a 2-core Intel Xeon at 2.6 GHz, their functions then built with
+-march=native; they are a warm start, valid for the problem their fingerprint names on any CPU.
 """
 
 

@@ -1,9 +1,16 @@
 """C code generation of CasADi functions, compiled once and cached on disk.
 
-The cache key is the SHA-256 of the generated C source together with the
-compiler command, so a changed model, config or flag can never load stale
-code: different expressions generate different source. The cache folder is
-``$DCC_PLANNER_CACHE`` or ``~/.cache/dcc_planner_ros``.
+The cache key (:func:`library_key`) is the SHA-256 of the generated C source together with the
+compiler command, CasADi's version and the machine's architecture, so a changed model, config or
+flag can never load stale code: different expressions generate different source. The cache folder
+is ``$DCC_PLANNER_CACHE`` or ``~/.cache/dcc_planner_ros``.
+
+The flags (:data:`COMPILE_FLAGS`) make the same machine code on every CPU of an architecture: no
+``-march=native``, which let the compiler use whatever the building CPU has, so that a library in a
+cache shared with an older CPU stopped it with an illegal instruction; and ``-ffp-contract=off``, so
+that no a * b + c is fused into one rounding on a CPU with FMA (GCC fuses from -O2 where the target
+has it, AArch64 always). At -O1 the functions then round as CasADi's virtual machine does, on any
+instruction set (test_codegen.py).
 """
 
 from __future__ import annotations
@@ -11,6 +18,7 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -36,6 +44,21 @@ def compiler() -> str | None:
     return None
 
 
+COMPILE_FLAGS = ("-fPIC", "-shared", "-ffp-contract=off")
+"""The compiler's flags besides the optimisation level (see the module's docstring)."""
+
+
+def compile_command(cc: str, opt: str = "-O1", flags: tuple[str, ...] = COMPILE_FLAGS) -> list[str]:
+    """The command that compiles a generated source into a shared library (before its files)."""
+    return [cc, opt, *flags]
+
+
+def library_key(code: str, cmd: list[str]) -> str:
+    """The cache key of the library compiled from `code` by `cmd`."""
+    text = code + " ".join(cmd) + ca.__version__ + platform.machine()
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
 class CompileStats:
     """Time spent generating and compiling (reported apart from cycle times)."""
 
@@ -43,10 +66,11 @@ class CompileStats:
 
 
 def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
-                      verbose: bool = False, return_path: bool = False):
+                      verbose: bool = False, return_path: bool = False, flags: tuple[str, ...] = COMPILE_FLAGS):
     """The same functions, loaded from a compiled shared library (built once, then cached).
 
-    With ``return_path`` the library's path is returned instead (for ``nlpsol(name, "ipopt", path)``).
+    With ``return_path`` the library's path is returned instead (for ``nlpsol(name, "ipopt", path)``);
+    `flags` replace COMPILE_FLAGS (the tests compile for another instruction set with them).
     """
     cc = compiler()
     if cc is None:
@@ -58,8 +82,8 @@ def compile_functions(functions: list[ca.Function], name: str, opt: str = "-O1",
         src = Path(tmp) / f"{name}.c"
         gen.generate(str(Path(tmp)) + os.sep)
         code = src.read_text()
-    cmd = [cc, opt, "-fPIC", "-shared", "-march=native"]
-    key = hashlib.sha256((code + " ".join(cmd) + ca.__version__).encode()).hexdigest()[:20]
+    cmd = compile_command(cc, opt, flags)
+    key = library_key(code, cmd)
     lib = cache_dir() / f"{name}_{key}.so"
     if not lib.is_file():
         with open(cache_dir() / f".{name}_{key}.lock", "w") as lock:
