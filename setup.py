@@ -9,7 +9,10 @@ PACKAGE = "dcc_planner_ros"
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=[PACKAGE, f"{PACKAGE}.core", *(f"{PACKAGE}.core.{room}" for room in ("model", "problem", "solvers", "planning")), f"{PACKAGE}.ros", f"{PACKAGE}.apps", f"{PACKAGE}.sim", "msg_conversion"],
+    # the core's four rooms are sub-packages of core
+    packages=[PACKAGE, f"{PACKAGE}.core",
+              *(f"{PACKAGE}.core.{room}" for room in ("model", "problem", "solvers", "planning")),
+              f"{PACKAGE}.ros", f"{PACKAGE}.apps", f"{PACKAGE}.sim", "msg_conversion"],
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -198,7 +198,7 @@
       mode: converged
       # SQP steps of a warm cycle in solver.mode rti (full steps)
       rti_steps: 5
-      # the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the stage form, core/stage_rti.py) (piqp | hpipm)
+      # the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the stage form, core/solvers/stage_rti.py) (piqp | hpipm)
       rti_qp: piqp
       # after a failed warm solve: none, or the cold start's continuation from the shifted plan after the retry without multipliers, and within settle_distance of the goal from the standing guess (none | cold-continuation)
       recovery: cold-continuation

@@ -412,8 +412,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "and lifts that foot "
                          "(by default only a foot the plan unloads under 10 %% of m|g|)")
     pl.add_argument("--distance", action="append", type=float, metavar="M",
-                    help="solve the cold start towards a goal this far (repeatable) and record each distance "
-                         "(default: the first of 1, 0.5 and 2 m that converges, recorded alone)")
+                    help="solve the cold start towards a goal this far (repeatable) and record each distance, "
+                         "without the lift-off continuations (default: the first of 1, 0.5 and 2 m that "
+                         "converges, recorded alone)")
     pl.add_argument("--json", metavar="FILE", help="write one record per direction (and distance) as JSON to FILE")
     pl.set_defaults(func=cmd_plans)
 

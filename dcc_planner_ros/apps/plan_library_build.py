@@ -48,7 +48,8 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
     came from its `left` one and not from its own at 0.1 s); returns one record per direction. With
     `distances`, every one of them is solved and recorded (a record per direction and distance: the
     cold start's table), the entry kept from the first that passes; else the first of GOAL_DISTANCES
-    that passes is kept and recorded."""
+    that passes is kept and recorded, after the lift-off continuations (_lifted_off), which the
+    table's cold starts do without."""
     settings = settings.replace(**{"solver.plan_library": ""})     # each one a cold start
     problem = DCCProblem(RobotModel(settings.robot), settings)
     fingerprint = problem_fingerprint(problem)
@@ -80,7 +81,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                 sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
             ok = _passes(check)
-            if ok and kept is None:
+            if ok and kept is None and not distances:
                 sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}",
                                          grounded=lift_off_grounded)
             record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status,

@@ -309,7 +309,7 @@ class SolverSettings:
                                    "SQP steps, then Ipopt if infeasible)", choices=("converged", "checked", "rti"))
     rti_steps: int = param(5, "SQP steps of a warm cycle in solver.mode rti (full steps)", lo=1, hi=100)
     rti_qp: str = param("piqp", "the QP of rti: piqp (whole Hessian regularised) or hpipm (Riccati on the "
-                                "stage form, core/stage_rti.py)", choices=("piqp", "hpipm"))
+                                "stage form, core/solvers/stage_rti.py)", choices=("piqp", "hpipm"))
     recovery: str = param("cold-continuation", "after a failed warm solve: none, or the cold start's "
                                                "continuation from the shifted plan after the retry without "
                                                "multipliers, and within settle_distance of the goal from "
@@ -319,7 +319,7 @@ class SolverSettings:
 
 @dataclass(frozen=True)
 class ModeSearchSettings:
-    """Ways out of a contact mode's local minimum when the walk stalls (receding_horizon)."""
+    """Ways out of a contact mode's local minimum when the walk stalls (planning/mode_search.py)."""
 
     enabled: bool = param(True, "when the walk stalls, also solve the cycle from a seed (the sliding-gate "
                                 "continuation, or the library seed) and keep the cheaper plan that passes "

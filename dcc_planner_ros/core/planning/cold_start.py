@@ -50,7 +50,7 @@ class ColdStart:
         return Solution.unsolved(P.plan(Xg, Ug), np.zeros(P.N * P.n_g_block), np.zeros(P.n_w), "guess")
 
     def continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool,
-                      budget: bool = False, relaxations: list | None = None) -> Solution:
+                     budget: bool = False, relaxations: list | None = None) -> Solution:
         """Solved with the relaxations scaled by each of ``solver.cold_start_relaxations`` in turn.
 
         With ``warm`` the first solve starts with the warm start's small barrier and pushes

@@ -138,7 +138,7 @@ class ModeSearch:
         return self.kept(sol, tried, seed, spent_s, spent_it, attempts)
 
     def kept(self, sol: Solution, tried: Solution, seed: str, spent_s: float, spent_it: int,
-              attempts: list) -> Solution:
+             attempts: list) -> Solution:
         """The cheaper of the cycle's plan and a seed's, the seed's only if it converged and passes the
         plan checks; the cycle's time and iterations are both solves'."""
         attempts.append(f"mode search, {seed}: {tried.status}")
@@ -235,7 +235,7 @@ class ModeSearch:
         return tried, f"{foot} foot lift-off from knot {first}", spent_s, spent_it
 
     def sliding_gate(self, chi: np.ndarray, refs: References, sol: Solution, less_loaded: bool
-                      ) -> tuple[Solution, str, float, int]:
+                     ) -> tuple[Solution, str, float, int]:
         """The sliding-gate continuation of one foot from the cycle's plan: the less loaded one (the
         one nearer to stepping) or the other."""
         ms = self.settings.mode_search

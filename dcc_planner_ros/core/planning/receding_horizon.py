@@ -156,7 +156,7 @@ class RecedingHorizonPlanner:
         return sol
 
     def warm_cycle(self, chi: np.ndarray, refs: References, attempts: list, distance: float = np.inf,
-                    yaw_error: float = np.inf) -> Solution:
+                   yaw_error: float = np.inf) -> Solution:
         """The warm-started solve from the previous plan shifted, and its retries (see plan); at
         `distance` from the goal within ``targets.settle_distance``, also the continuation from the
         standing guess: first within STANDING_FIRST_TOLERANCES of ``walk.goal_tolerance`` and of
