@@ -219,17 +219,6 @@
       slide: 0.3
       # the continuation's steps: the seeded foot's load, as a share of the weight m|g|, over which its gate falls by e, in each solve before the configured problem
       slide_loads: [0.5, 0.2, 0.1]
-    checks:
-      # a loaded contact point's planar speed [m/s]
-      max_loaded_slip_speed: 0.01
-      # h n^T f of a contact point (eq. 8): 2 N at 1 cm [N m]
-      max_contact_product: 0.02
-      # the CoM state off the joints' CoM (numeric Pinocchio) [m]
-      max_com_error: 0.0001
-      # |f_t| - mu f_n of a contact force (eq. 49) [N]
-      max_friction_violation: 0.001
-      # samples per interval of the check between knots
-      substeps: 8
     walk:
       # knots the horizon advances per cycle
       advance_knots: 2
@@ -241,6 +230,16 @@
       max_cycles: 200
       # cycles within tolerance, at rest, that count as reached
       settle_cycles: 3
+      # a plan check: a loaded contact point's planar speed [m/s]
+      max_loaded_slip_speed: 0.01
+      # a plan check: h n^T f of a contact point (eq. 8), 2 N at 1 cm [N m]
+      max_contact_product: 0.02
+      # a plan check: the CoM state off the joints' CoM (numeric Pinocchio) [m]
+      max_com_error: 0.0001
+      # a plan check: |f_t| - mu f_n of a contact force (eq. 49) [N]
+      max_friction_violation: 0.001
+      # samples per interval of the plan check between knots
+      check_substeps: 8
     node:
       # frame of odometry poses, goals and every planned position
       world_frame: world

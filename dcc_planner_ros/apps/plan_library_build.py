@@ -27,7 +27,7 @@ from ..core.planning.planner_state import standing_state
 from ..core.planning.receding_horizon import RecedingHorizonPlanner
 from ..core.planning.references import Goal
 from ..core.model.robot_model import RobotModel
-from ..core.settings import CheckSettings, Settings
+from ..core.settings import Settings, WalkSettings
 
 # what a shipped plan must meet at every knot (the walk's checks; the CoM's, receding_horizon's)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
@@ -153,7 +153,7 @@ def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, prog
 def _passes(check) -> bool:
     """Whether a plan's checks (None: it did not converge) meet a shipped plan's bounds."""
     return check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
-        and check.max_com_consistency_error <= CheckSettings().max_com_error and check.max_friction_violation <= 1e-6
+        and check.max_com_consistency_error <= WalkSettings().max_com_error and check.max_friction_violation <= 1e-6
 
 
 def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:

@@ -346,22 +346,9 @@ class ModeSearchSettings:
 
 
 @dataclass(frozen=True)
-class CheckSettings:
-    """What a plan may have at most, at and between knots: the walk's physics checks (plan_checks)."""
-
-    max_loaded_slip_speed: float = param(0.01, "a loaded contact point's planar speed", unit="m/s", lo=0.0, hi=10.0)
-    max_contact_product: float = param(0.02, "h n^T f of a contact point (eq. 8): 2 N at 1 cm", unit="N m",
-                                       lo=0.0, hi=100.0)
-    max_com_error: float = param(1e-4, "the CoM state off the joints' CoM (numeric Pinocchio)", unit="m",
-                                 lo=0.0, hi=1.0)
-    max_friction_violation: float = param(1e-3, "|f_t| - mu f_n of a contact force (eq. 49)", unit="N",
-                                          lo=0.0, hi=100.0)
-    substeps: int = param(8, "samples per interval of the check between knots", lo=1, hi=1000)
-
-
-@dataclass(frozen=True)
 class WalkSettings:
-    """The receding-horizon loop and when a goal counts as reached."""
+    """The receding-horizon loop, when a goal counts as reached, and what a plan may have at most, at
+    and between knots: the walk's physics checks (planning/plan_checks.py)."""
 
     advance_knots: int = param(2, "knots the horizon advances per cycle", lo=1, hi=50)
     goal_tolerance: float = param(0.05, "mean contact point within this distance of the goal", unit="m",
@@ -369,6 +356,15 @@ class WalkSettings:
     yaw_tolerance: float = param(0.1, "feet yaw within this of the goal yaw", unit="rad", lo=0.0, hi=3.2)
     max_cycles: int = param(200, "cycles before giving up", lo=1, hi=100000)
     settle_cycles: int = param(3, "cycles within tolerance, at rest, that count as reached", lo=1, hi=100)
+    max_loaded_slip_speed: float = param(0.01, "a plan check: a loaded contact point's planar speed", unit="m/s",
+                                         lo=0.0, hi=10.0)
+    max_contact_product: float = param(0.02, "a plan check: h n^T f of a contact point (eq. 8), 2 N at 1 cm",
+                                       unit="N m", lo=0.0, hi=100.0)
+    max_com_error: float = param(1e-4, "a plan check: the CoM state off the joints' CoM (numeric Pinocchio)",
+                                 unit="m", lo=0.0, hi=1.0)
+    max_friction_violation: float = param(1e-3, "a plan check: |f_t| - mu f_n of a contact force (eq. 49)",
+                                          unit="N", lo=0.0, hi=100.0)
+    check_substeps: int = param(8, "samples per interval of the plan check between knots", lo=1, hi=1000)
 
 
 @dataclass(frozen=True)
@@ -409,19 +405,15 @@ class ToySettings:
 class Settings:
     """Everything the planner reads from a params file."""
 
-    # the robot and the problem, eqs. (23)-(76)
     robot: RobotSettings = field(default_factory=RobotSettings)
     horizon: HorizonSettings = field(default_factory=HorizonSettings)
     contact: ContactSettings = field(default_factory=ContactSettings)
     limits: LimitSettings = field(default_factory=LimitSettings)
     weights: WeightSettings = field(default_factory=WeightSettings)
     targets: TargetSettings = field(default_factory=TargetSettings)
-    # how it is solved, searched, checked and walked (core.solvers, core.planning)
     solver: SolverSettings = field(default_factory=SolverSettings)
     mode_search: ModeSearchSettings = field(default_factory=ModeSearchSettings)
-    checks: CheckSettings = field(default_factory=CheckSettings)
     walk: WalkSettings = field(default_factory=WalkSettings)
-    # the node, and the toy problem of the report's section 2
     node: NodeSettings = field(default_factory=NodeSettings)
     toy: ToySettings = field(default_factory=ToySettings)
 

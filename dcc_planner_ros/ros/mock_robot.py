@@ -42,6 +42,7 @@ from msg_conversion.state import BaseSample, fill_joint_state, fill_odometry, st
 from ..core.model.kinematic_robot import KinematicRobot
 from ..core.model.robot_model import RobotModel
 from ..core.settings import Settings
+from .entry_point import shut_down
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -117,8 +118,12 @@ class MockRobot(Node):
         self.js_pub = self.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self.odom_pub = self.create_publisher(Odometry, "odom", qos_profile_sensor_data)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.lockstep > 0 else None
-        self.create_subscription(JointTrajectory, "dcc_planner/joint_trajectory", self._on_joints, RELIABLE)
-        self.create_subscription(MultiDOFJointTrajectory, "dcc_planner/base_trajectory", self._on_base, RELIABLE)
+        for part, cls, convert in (("joints", JointTrajectory, joint_trajectory_to_arrays),
+                                   ("base", MultiDOFJointTrajectory, base_trajectory_to_arrays)):
+            topic = "joint_trajectory" if part == "joints" else "base_trajectory"
+            self.create_subscription(cls, f"dcc_planner/{topic}",
+                                     lambda msg, p=part, t=topic, c=convert: self._on_trajectory(p, t, c, msg),
+                                     RELIABLE)
         if self.physics is not None:
             for topic, cls in (("contact_points", MultiDOFJointTrajectory), ("contact_forces", Float64MultiArray),
                                ("com_trajectory", Path), ("centroidal_momentum", Float64MultiArray)):
@@ -134,18 +139,13 @@ class MockRobot(Node):
                                + ("; physics: MuJoCo and the whole-body QP" if self.physics is not None else ""))
 
     # ------------------------------------------------------------------ references
-    def _on_joints(self, msg: JointTrajectory) -> None:
+    def _on_trajectory(self, part: str, topic: str, convert, msg) -> None:
+        """The plan's joint or base trajectory (`part` of the plan): with physics, one part of the
+        plan to gather; else followed as it is, converted by `convert`."""
         if self.physics is not None:
-            return self._on_plan_part("joint_trajectory", msg)
+            return self._on_plan_part(topic, msg)
         with self._lock:
-            self.plan.joints = joint_trajectory_to_arrays(msg)
-        self._maybe_advance()
-
-    def _on_base(self, msg: MultiDOFJointTrajectory) -> None:
-        if self.physics is not None:
-            return self._on_plan_part("base_trajectory", msg)
-        with self._lock:
-            self.plan.base = base_trajectory_to_arrays(msg)
+            setattr(self.plan, part, convert(msg))
         self._maybe_advance()
 
     def _on_plan_part(self, topic: str, msg) -> None:
@@ -261,9 +261,5 @@ def main(argv: list[str] | None = None) -> int:
         print(e, file=sys.stderr)
         return 2
     finally:
-        if node is not None:
-            node.write_physics_summary()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        shut_down(node, MockRobot.write_physics_summary)
     return 0

@@ -37,6 +37,7 @@ from msg_conversion.state import (BaseSample, InputError, JointSample, goal_from
 from ..core.planning.planning_core import PlanningCore, sole_placements
 from ..core.planning.references import Goal
 from ..core.settings import NODE_GROUPS, NODE_NAME, PARAMETERS, SettingsError, settings_from_flat
+from .entry_point import shut_down
 from .mcap_log import McapLog
 from .node_topics import OUTPUT_TOPICS, declare_topics
 
@@ -359,11 +360,7 @@ def main(argv: list[str] | None = None) -> int:
         # Ctrl-C shut the context down while the executor was waiting ("context is not valid"): a
         # shutdown like the others
     finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        shut_down(node, PlannerNode.close)
     return 0
 
 

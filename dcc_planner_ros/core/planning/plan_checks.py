@@ -3,7 +3,7 @@ between knots.
 
 Numeric Pinocchio for the CoM and the contact points at every knot, the complementarity and friction
 residuals, and along the forward-Euler line between knots, the slip of a loaded point and h n^T f.
-The thresholds a plan must meet (the walk's physics checks) are settings (``checks``).
+The thresholds a plan must meet (the walk's physics checks) are settings (``walk.max_*``).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class PlanCheck:
 
 
 class PlanChecker:
-    """Checks plans of one problem against the ``checks`` thresholds."""
+    """Checks plans of one problem against the ``walk.max_*`` thresholds."""
 
     def __init__(self, problem: DCCProblem):
         self.problem = problem
@@ -44,7 +44,7 @@ class PlanChecker:
     def passes(self, check: PlanCheck) -> bool:
         """Whether a plan meets the walk's physics: no loaded point slides, none carries force off the
         ground (at and between knots), the CoM is the joints', the forces in their cones."""
-        c = self.settings.checks
+        c = self.settings.walk
         return (check.max_loaded_slip_speed <= c.max_loaded_slip_speed
                 and check.max_contact_product <= c.max_contact_product
                 and check.max_com_consistency_error <= c.max_com_error
@@ -94,7 +94,7 @@ class PlanChecker:
         move a foot that is at one place at both knots by O(dt^2 |q'|^2) between them
         (docs/design.md, "The plan check between knots")."""
         P, X = self.problem, self.problem.X
-        substeps = self.settings.checks.substeps if substeps is None else substeps
+        substeps = self.settings.walk.check_substeps if substeps is None else substeps
         states = np.asarray(states, float)
         sigma = np.arange(substeps) / substeps
 

@@ -77,7 +77,7 @@ class RecedingHorizonPlanner:
         return self.checker.check(plan)
 
     def passes(self, check: PlanCheck) -> bool:
-        """Whether checks meet the ``checks`` thresholds (PlanChecker.passes)."""
+        """Whether checks meet the ``walk.max_*`` thresholds (PlanChecker.passes)."""
         return self.checker.passes(check)
 
     def iterate_passes(self, plan: Plan) -> bool:
