@@ -160,3 +160,34 @@ def planner_goal(planner, chi):
     from dcc_planner_ros.core.planning.references import Goal
     c = planner.reference_policy.centroid(chi)
     return Goal(c[0], c[1] + 0.3, 0.0)
+
+
+def test_the_cold_starts_last_rung_steps_from_the_standing_plan(icub, icub_settings, icub_symbolic):
+    """ColdStart.step_from_standing: from standing towards 0.5 m ahead with no shipped plan, the
+    standing guess's plan (every row met at the start) converges, and the lift-off continuation from
+    the horizon's middle knot makes of it a plan that steps: converged, one foot off the ground at some
+    knots while the other carries the weight, and the plan checks passed."""
+    from dcc_planner_ros.core.problem.ocp import DCCProblem
+    from dcc_planner_ros.core.planning.references import Goal
+    settings = icub_settings.replace(**{"solver.plan_library": ""})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    planner = RecedingHorizonPlanner(P)
+    chi = standing_state(P)
+    refs = planner.references(chi, Goal(0.5, 0.0, 0.0), first=True)
+    attempts = []
+    sol = planner.cold.step_from_standing(chi, refs, attempts)
+    assert attempts[0] == "standing guess: Solve_Succeeded", attempts
+    assert sol.success and "lift-off from knot 10" in attempts[-1], attempts
+    check = planner.check(sol)
+    assert planner.passes(check), check
+    heights = P.points(sol.X)[:, 2, :]
+    F = sol.plan.state("f")[:, 2, :]
+    up = [foot for foot, idx in P.feet_index.items() if np.any(np.all(heights[:, idx] >= GROUND_HEIGHT, axis=1))]
+    assert len(up) == 1, up                            # one foot steps, the other stands
+    weight = -P.robot.mass * GRAVITY[2]
+    assert F[0].sum() == pytest.approx(weight, rel=1e-3)
+    swing = np.all(heights[:, P.feet_index[up[0]]] >= GROUND_HEIGHT, axis=1)
+    stance = [i for foot, idx in P.feet_index.items() if foot != up[0] for i in idx]
+    assert np.all(F[swing][:, stance].sum(axis=1) >= 0.99 * F[swing].sum(axis=1))   # the stance foot carries it
+    assert np.all(F.sum(axis=1) > 0.5 * weight)                                     # and nobody flies
+    assert sol.iterations > 0 and sol.solve_time_s > 0

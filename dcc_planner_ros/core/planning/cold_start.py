@@ -16,6 +16,7 @@ from ..problem.layout import References
 from ..problem.ocp import DCCProblem
 from ..solvers.solution import STOPPED, Solution
 from .horizon_solve import HorizonSolver
+from .plan_checks import PlanChecker
 from .plan_library import PLANS_DIR, PlanLibrary
 from .references import ReferencePolicy
 
@@ -23,11 +24,15 @@ from .references import ReferencePolicy
 class ColdStart:
     """The first plan of a walk, from the state alone (or a shipped plan)."""
 
-    def __init__(self, solver: HorizonSolver, references: ReferencePolicy):
+    def __init__(self, solver: HorizonSolver, references: ReferencePolicy, checker: PlanChecker | None = None,
+                 lift_off=None):
         self.solver = solver
         self.problem = solver.problem
         self.settings = solver.problem.settings
         self.references = references
+        # the ladder's last rung (step_from_standing): the plan checks, and the mode search's lift-off
+        # continuation (ModeSearch.lift_off); without them the rung is not tried
+        self.checker, self.lift_off = checker, lift_off
         self._seed: ColdStart | None = None                # the cold start's seed variant (seed_plan)
         self._library: PlanLibrary | None = None           # the shipped first plans, loaded once
 
@@ -78,7 +83,9 @@ class ColdStart:
         of 0.15 m/s) the configured continuation ended in restoration failure, identically every
         cycle; and the ladder is sensitive: a yaw target of 1.8e-21 rad instead of 0 turned its
         success (goal 1 m ahead) into a failure. For a variant other than
-        ``solver.cold_start_normal`` the first try continues from that variant's cold plan."""
+        ``solver.cold_start_normal`` the first try continues from that variant's cold plan. When every
+        rung has failed, the last (:meth:`step_from_standing`): the standing guess's plan, then a step
+        from it by the lift-off continuation."""
         mode = self.settings.solver.first_guess
         mirrored = {"unload-left": "unload-right", "unload-right": "unload-left"}.get(mode, mode)
         relax = self.settings.solver.cold_start_relaxations
@@ -108,8 +115,45 @@ class ColdStart:
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
             if sol.success or sol.status in STOPPED:
                 break
+        if not sol.success and sol.status not in STOPPED and self.lift_off is not None:
+            sol.solve_time_s, sol.iterations = spent_s, spent_it
+            sol = self.step_from_standing(chi, refs, attempts)
+            spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
         sol.solve_time_s, sol.iterations = spent_s, spent_it
         return sol
+
+    def step_from_standing(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
+        """The cold start's last rung: the plan from the standing guess, which meets every row (the
+        forces balance the weight, the momentum is constant), then the lift-off continuation of each
+        foot from the horizon's middle knot, the foot less loaded at the horizon's end first; the
+        first stepping plan that converges and passes the plan checks is kept, else the standing plan
+        if it converged.
+
+        Measured from standing towards 0.5 m ahead (iCub, no shipped plan): every rung before this
+        one ends in restoration failure within 13 iterations, the unloaded-foot guess violating the
+        dynamics by 1.9 (its forces' torque changes the momentum); the standing guess's plan converges
+        in 72 iterations (8 s) and stands, and the left foot's lift-off from knot 10 steps, 379
+        iterations (21 s), cheaper than standing (2119.9 against 2130.0) and passing the checks."""
+        standing = self.continuation(chi, refs, self.first_guess(chi, "standing"), warm=True)
+        attempts.append(f"standing guess: {standing.status}")
+        spent_s, spent_it = standing.solve_time_s, standing.iterations
+        best = standing
+        if standing.status not in STOPPED:
+            F = standing.plan.state("f")[-1, 2, :]
+            feet = sorted(self.problem.feet_index, key=lambda foot: F[self.problem.feet_index[foot]].sum())
+            for foot in feet:
+                tried, seed, s, it = self.lift_off(chi, refs, standing, budget=False, foot=foot,
+                                                   first=self.problem.N // 2)
+                spent_s, spent_it = spent_s + s, spent_it + it
+                attempts.append(f"{seed}: {tried.status}")
+                if tried.status in STOPPED:
+                    best = tried
+                    break
+                if tried.success and self.checker.passes(self.checker.check(tried)):
+                    best = tried
+                    break
+        best.solve_time_s, best.iterations = spent_s, spent_it
+        return best
 
     def seed_plan(self, chi: np.ndarray, refs: References, attempts: list) -> Solution:
         """The cold plan of the ``solver.cold_start_normal`` variant (DCC by default), from which the

@@ -54,7 +54,8 @@ class RecedingHorizonPlanner:
         self.solver.warm_start = self.warm_start
         self.reference_policy = ReferencePolicy(problem)
         self.checker = PlanChecker(problem)
-        self.cold = ColdStart(self.solver, self.reference_policy)
+        self.cold = ColdStart(self.solver, self.reference_policy, self.checker,
+                              lift_off=lambda *args, **kwargs: self.mode_search.lift_off(*args, **kwargs))
         self.mode_search = ModeSearch(self.solver, self.checker, self.reference_policy, lambda: self.cold.library)
         self.previous: Solution | None = None
         self.knots_since = 0  # knots elapsed since the start of the last converged plan
