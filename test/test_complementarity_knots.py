@@ -255,3 +255,10 @@ def test_the_plan_checks_residual_is_the_nlps_normal_rows_the_invariant_ones_inc
         np.testing.assert_allclose(numeric, nlp, rtol=1e-9, atol=1e-9)
         assert nlp.max() > 0, "a point violates its rows: the comparison is not trivial"
     assert ("dcc_invariant" in P.rows.terms) == (kind == "dcc" and discretization != "difference")
+
+
+def test_every_variant_a_params_file_may_name_is_one_of_the_problems():
+    """settings names the variants (it imports no room of the core); complementarity has one of each."""
+    from dcc_planner_ros.core.problem.complementarity import NORMAL_CONDITIONS, PLANAR_CONDITIONS
+    from dcc_planner_ros.core.settings import NORMAL_KINDS, PLANAR_KINDS
+    assert tuple(NORMAL_CONDITIONS) == NORMAL_KINDS and tuple(PLANAR_CONDITIONS) == PLANAR_KINDS

@@ -82,6 +82,7 @@ def _imports() -> dict[str, set[str]]:
 
 
 def test_each_room_imports_only_the_rooms_before_it():
+    assert _imports()["core.settings"] == set(), "the settings beside the rooms import none of them"
     for module, imported in _imports().items():
         parts = module.split(".")
         if parts[0] != "core" or len(parts) < 3:

@@ -97,7 +97,7 @@ def test_real_time_iterations_with_the_riccati_qp_reach_ipopts_optimum(icub, icu
                                                                           standing_references):
     """SQP steps with HPIPM on the stage form (solver.rti_qp hpipm) from standing, towards a CoM
     velocity of 0.2 m/s, on three intervals: they end where Ipopt ends, feasible, at its cost."""
-    from dcc_planner_ros.core.solvers.solution import bound_violation
+    from dcc_planner_ros.core.problem.rows import bound_violation
     horizon, chi, refs, converged = three_intervals_converged(icub, icub_settings, icub_symbolic, standing_references,
                                                               **{"solver.mode": "rti", "solver.rti_qp": "hpipm"})
     args, _ = horizon.arguments(chi, refs)
@@ -144,7 +144,7 @@ def test_fatrop_takes_the_stage_form_in_its_order_and_reaches_ipopts_optimum(icu
     args, _ = horizon.arguments(chi, refs)
     res = fatrop(args)
     g = np.asarray(F["nlp_g"](res["x"], np.r_[p, chi])).ravel()
-    from dcc_planner_ros.core.solvers.solution import bound_violation
+    from dcc_planner_ros.core.problem.rows import bound_violation
     assert bound_violation(g, order.take(args["lbg"]), order.take(args["ubg"])) < 1e-5
     np.testing.assert_allclose(res["x"][:P.nx], chi, atol=1e-6)
     assert res["f"] == pytest.approx(converged.cost, rel=1e-3)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # Ipopt + MUMPS can deadlock with threads
 
-from ..core.problem.complementarity import NORMAL_KINDS, PLANAR_KINDS  # noqa: E402  (after the thread setting)
+from ..core.settings import NORMAL_KINDS, PLANAR_KINDS  # noqa: E402  (after the thread setting)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -29,7 +29,7 @@ from ..core.planning.references import Goal
 from ..core.model.robot_model import RobotModel
 from ..core.settings import Settings, WalkSettings
 
-# what a shipped plan must meet at every knot (the walk's checks; the CoM's, receding_horizon's)
+# what a shipped plan must meet at every knot besides the walk's CoM check (walk.max_com_error)
 MAX_COMPLEMENTARITY_RESIDUAL = 1e-3
 LIFT_OFF_EVERY = 2     # the lift-off continuations' first knots: every second one [knots]
 
@@ -80,7 +80,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
             else:
                 sol = planner.plan(chi, Goal(x, y, 0.0))
             check = planner.check(sol) if sol.success else None
-            ok = _passes(check)
+            ok = _passes(check, settings.walk)
             if ok and kept is None and not distances:
                 sol, check = _lifted_off(planner, chi, sol, check, progress, f"{settings.robot.name} {name}",
                                          grounded=lift_off_grounded)
@@ -144,16 +144,17 @@ def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, prog
             cost = f"{tried.cost:.1f}" if tried.success else tried.status
             progress(f"plans: {label}: {seed}: {cost} against {sol.cost:.1f}" + ("" if lifted or not tried.success
                                                                                  else ", the foot never lifted"))
-            if lifted and _passes(tried_check) and tried.cost < best.cost:
+            if lifted and _passes(tried_check, planner.settings.walk) and tried.cost < best.cost:
                 best, best_check = tried, tried_check
     best.report.references = refs
     return best, best_check
 
 
-def _passes(check) -> bool:
-    """Whether a plan's checks (None: it did not converge) meet a shipped plan's bounds."""
+def _passes(check, walk: WalkSettings) -> bool:
+    """Whether a plan's checks (None: it did not converge) meet a shipped plan's bounds: the walk's CoM
+    check, and tighter complementarity and friction ones."""
     return check is not None and check.max_complementarity_residual <= MAX_COMPLEMENTARITY_RESIDUAL \
-        and check.max_com_consistency_error <= WalkSettings().max_com_error and check.max_friction_violation <= 1e-6
+        and check.max_com_consistency_error <= walk.max_com_error and check.max_friction_violation <= 1e-6
 
 
 def _from_entry(planner: RecedingHorizonPlanner, chi, goal: Goal, path: Path, mirror: bool = False) -> Solution:

@@ -29,7 +29,7 @@ import numpy as np
 from ..core.solvers.fatrop_nlp import FatropSolver
 from ..core.solvers.ipopt import IpoptSolver
 from ..core.problem.ocp import DCCProblem
-from ..core.solvers.solution import bound_violation
+from ..core.problem.rows import bound_violation
 from ..core.planning.planner_state import standing_state
 from ..core.planning.planning_core import PlanningCore
 from ..core.planning.references import Goal

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.problem.complementarity import NORMAL_KINDS
+from ..core.settings import NORMAL_KINDS
 from ..core.settings import Settings
 from .toy_problem import ToyResult, solve_toy
 

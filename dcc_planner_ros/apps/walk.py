@@ -100,7 +100,7 @@ class WalkRecord:
 
 
 def plan_check_maxima(checks: list) -> dict:
-    """The largest residuals and errors of a set of plan checks (receding_horizon.PlanCheck)."""
+    """The largest residuals and errors of a set of plan checks (plan_checks.PlanCheck)."""
     if not checks:
         return {}
     values = [check_values(c) for c in checks]
@@ -469,6 +469,9 @@ def load_cycle(path: Path, problem: DCCProblem) -> dict:
             saved = pickle.load(f)
     except (OSError, pickle.UnpicklingError, EOFError, AttributeError) as exc:
         raise WalkLogError(f"{path} cannot be read as a saved cycle: {exc}") from None
+    except ImportError as exc:     # a module of the package that saved it is gone: an older version's
+        raise WalkLogError(f"{path} was saved by another version of the package ({exc}); save the cycles "
+                           "again with this one") from None
     if saved.get("n_w") != problem.n_w or saved["chi"].shape != (problem.X.size,):
         raise WalkLogError(f"{path} is a cycle of a problem with {saved.get('n_w')} variables; this one "
                            f"has {problem.n_w} (another robot, horizon or contact model)")

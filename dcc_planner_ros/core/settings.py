@@ -28,7 +28,10 @@ from typing import Any, Iterator, Mapping, get_args, get_origin, get_type_hints
 
 import yaml
 
-from .problem.complementarity import NORMAL_KINDS, PLANAR_KINDS
+NORMAL_KINDS = ("dcc", "hyperbolic", "classical")
+"""The normal complementarity variants a params file may name (problem/complementarity.py has one each)."""
+PLANAR_KINDS = ("tanh", "relaxed")
+"""The planar complementarity variants a params file may name."""
 
 NODE_NAME = "dcc_planner"
 # the groups the node reads; walk.* and toy.* are the command line's (walk, demo, toy)

@@ -115,8 +115,7 @@ class ColdStart:
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
             if sol.success or sol.status in STOPPED:
                 break
-        if not sol.success and sol.status not in STOPPED and self.lift_off is not None:
-            sol.solve_time_s, sol.iterations = spent_s, spent_it
+        if not sol.success and sol.status not in STOPPED and self.lift_off is not None and self.checker is not None:
             sol = self.step_from_standing(chi, refs, attempts)
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
         sol.solve_time_s, sol.iterations = spent_s, spent_it

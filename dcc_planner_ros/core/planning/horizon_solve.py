@@ -78,7 +78,7 @@ class HorizonSolver:
             if shift_knots:
                 if self.warm_start is None:
                     raise ValueError("a shifted start needs the solver's warm start")
-                w0, lam_x, lam_g, tail = self.warm_start.shift(guess, shift_knots, refs)
+                w0, lam_x, lam_g, tail = self.warm_start.shift(guess, shift_knots, refs, run_control=self)
             else:
                 w0, lam_x, lam_g = guess.w, guess.lam_x, guess.lam_g
             w0 = w0.copy()

@@ -90,7 +90,7 @@ class ModeSearch:
         then, in turn: with ``mode_search.library_seed`` first the shipped plan of the goal's direction moved under the
         robot (plan_library.nearest_direction), then its mirror image, the same step with the other
         foot first (plan_library.lateral_image); then from its own plan through the sliding-gate
-        continuation of the less loaded foot, then of the other (_sliding_gate).
+        continuation of the less loaded foot, then of the other (sliding_gate).
 
         A shipped plan is a converged step of the same problem from standing, whose contact modes
         change along the horizon: the CoM goes over one foot, the other unloads, lifts and lands.
@@ -120,7 +120,8 @@ class ModeSearch:
             if found is not None:
                 tried, seed, spent_s, spent_it = found
                 return self.kept(sol, tried, seed, spent_s, spent_it, attempts)
-        library = self.library() if ms.library_seed and self.library() is not None and self.library().entries else None
+        library = self.library() if ms.library_seed else None
+        library = library if library is not None and library.entries else None
         seeds = (["library", "library image"] if library is not None else []) + ["less loaded", "more loaded"]
         seed = seeds[self.searches % len(seeds)]
         self.searches += 1
@@ -219,7 +220,6 @@ class ModeSearch:
             first = knot if first is None else first
         elif first is None:
             raise ValueError(f"the {foot} foot's lift-off needs the knot it starts from")
-        P = self.problem
         tried = self.solver.solve(chi, refs, guess=sol, warm=False, budget=budget, unloaded={foot: first})
         spent_s, spent_it = tried.solve_time_s, tried.iterations
         if tried.status not in STOPPED and tried.success:

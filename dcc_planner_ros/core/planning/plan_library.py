@@ -1,6 +1,6 @@
 """Converged first plans shipped with the package, so that the first plan after start is a warm solve.
 
-The cold start (receding_horizon's continuation from the unloaded-foot guess) takes 600-1000 Ipopt
+The cold start (cold_start.ColdStart's continuation from the unloaded-foot guess) takes 600-1000 Ipopt
 iterations, 25-50 s on a 2-core machine, while the robot gets nothing. From standing, the first
 plan depends on the goal only through its direction: the cold start keeps the feet's heading, and
 beyond ``targets.settle_distance`` the references (57)-(62) are the same for every distance. So a

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from ..problem.layout import References
 from ..problem.ocp import DCCProblem
 from ..problem.plan import Plan
 from ..solvers.solution import STOPPED, Solution
@@ -50,7 +51,7 @@ class RecedingHorizonPlanner:
         self.settings = problem.settings
         self.robot = problem.robot
         self.solver = HorizonSolver(problem)
-        self.warm_start = WarmStart(problem, run_control=self.solver)
+        self.warm_start = WarmStart(problem)
         self.solver.warm_start = self.warm_start
         self.reference_policy = ReferencePolicy(problem)
         self.checker = PlanChecker(problem)

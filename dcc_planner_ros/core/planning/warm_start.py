@@ -21,11 +21,9 @@ class WarmStart:
     """Shifts a solution for the next cycle; with ``solver.shift: feasible`` re-solves its new knots
     on a problem of ``solver.tail_knots`` intervals (built at the first shift, or by :meth:`prepare`)."""
 
-    def __init__(self, problem: DCCProblem, run_control: HorizonSolver | None = None):
+    def __init__(self, problem: DCCProblem):
         self.problem = problem
         self.settings = problem.settings
-        # whose abort and deadline the tail's solves obey (the cycle's solver)
-        self.run_control = run_control
         self._tail: HorizonSolver | None = None
 
     def prepare(self) -> None:
@@ -43,9 +41,10 @@ class WarmStart:
             _ = self._tail.ipopt
         return self._tail
 
-    def shift(self, sol: Solution, knots: int, refs: References | None = None
+    def shift(self, sol: Solution, knots: int, refs: References | None = None, run_control=None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, TailCost | None]:
-        """(w, lam_x, lam_g) of a solution shifted forward by `knots`, and what its tail cost.
+        """(w, lam_x, lam_g) of a solution shifted forward by `knots`, and what its tail cost; the tail's
+        solves obey the abort and the deadline of `run_control` (the cycle's HorizonSolver).
 
         The knots past the old horizon's end are new. Held (the last knot and control repeated),
         they break the dynamics, the momentum equality (46) and the DCC rows of those intervals: the
@@ -59,7 +58,7 @@ class WarmStart:
         Xs, Us = shifted.X, shifted.U
         tail = None
         if refs is not None and self.settings.solver.shift == "feasible" and 0 < knots < P.N:
-            Xs[P.N - knots:], Us[P.N - knots:], tail = self.feasible_tail(sol, knots, refs)
+            Xs[P.N - knots:], Us[P.N - knots:], tail = self.feasible_tail(sol, knots, refs, run_control)
         step = P.nx + P.nu
         lx = sol.lam_x
         lx_blocks = [lx[k * step:(k + 1) * step] for k in range(P.N)]
@@ -70,7 +69,7 @@ class WarmStart:
         lam_g = np.concatenate([lg[knots:], np.repeat(lg[-1:], knots, axis=0)]).ravel()
         return P.pack(Xs, Us), lam_x, lam_g, tail
 
-    def feasible_tail(self, sol: Solution, knots: int, refs: References
+    def feasible_tail(self, sol: Solution, knots: int, refs: References, run_control=None
                       ) -> tuple[np.ndarray, np.ndarray, TailCost]:
         """States (knots+1, nx) and controls (knots, nu) after a plan's last knot, solved with the same
         constraints and costs, in pieces of ``solver.tail_knots`` intervals (one compiled problem for
@@ -78,8 +77,8 @@ class WarmStart:
         And what it cost (TailCost), which the cycle's report carries."""
         T = self.tail_solver()
         TP = T.problem
-        if self.run_control is not None:
-            T.abort, T.deadline = self.run_control.abort, self.run_control.deadline
+        if run_control is not None:
+            T.abort, T.deadline = run_control.abort, run_control.deadline
         tail_refs = dataclasses.replace(refs, relaxation=1.0)
         X, U = [sol.X[-1]], []
         cost = TailCost()

@@ -217,7 +217,6 @@ class ClassicalComplementarity(NormalCondition):
 
 NORMAL_CONDITIONS: dict[str, NormalCondition] = {c.name: c for c in (
     DynamicComplementarity(), HyperbolicComplementarity(), ClassicalComplementarity())}
-NORMAL_KINDS: tuple[str, ...] = tuple(NORMAL_CONDITIONS)
 STATE_AT_INTERVAL_END: dict[str, bool] = {name: c.reads_interval_end for name, c in NORMAL_CONDITIONS.items()}
 
 
@@ -287,7 +286,6 @@ class RelaxedPlanar(PlanarCondition):
 
 
 PLANAR_CONDITIONS: dict[str, PlanarCondition] = {c.name: c for c in (TanhPlanar(), RelaxedPlanar())}
-PLANAR_KINDS: tuple[str, ...] = tuple(PLANAR_CONDITIONS)
 
 
 def planar_condition(kind: str) -> PlanarCondition:
@@ -331,7 +329,7 @@ def foot_planar_dcc(prm: ComplementarityParameters, heights, point_velocities, y
     ``slide`` > 0 relaxes the gate the more, the less the foot carries: tanh(k_t h_low) + slide
     exp(-F_z / load_scale), with F_z the foot's normal load (`foot_load`) [N]. A foot on the ground
     may then slide in proportion to how unloaded it is. It is the mode search's continuation
-    (receding_horizon): on the ground the gate's derivative in h is 0 while the foot does not move,
+    (planning/mode_search.py): on the ground the gate's derivative in h is 0 while the foot does not move,
     so an unloaded foot has no gradient towards lifting, and a loaded one none towards unloading;
     relaxed, the costs that would move the foot reach its load and its height, and with ``slide``
     back at 0 it must lift to keep moving. At 0 the rows are (29)-(31).

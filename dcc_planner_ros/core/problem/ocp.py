@@ -33,9 +33,9 @@ import casadi as ca
 import numpy as np
 
 from . import costs
-from .complementarity import (FLAT, STATE_AT_INTERVAL_END, ComplementarityParameters, contact_product,
-                              foot_planar_dcc, interval_normal_rows, invariant_row, normal_rates,
-                              planar_complementarity, planar_velocity, has_invariant_row)
+from .complementarity import (FLAT, ComplementarityParameters, foot_planar_dcc, has_invariant_row,
+                              interval_normal_rows, invariant_row, normal_rates, planar_complementarity,
+                              planar_velocity)
 from .layout import KNOT_WEIGHTS, N_REFERENCE, REFERENCE, Layout, References
 from .plan import Plan
 from .rows import ConstraintRows, bound_violation

@@ -14,7 +14,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from .solution import Solution, SolveReport, bound_violation
+from ..problem.rows import bound_violation
+from .solution import Solution, SolveReport
 from .structured_nlp import nlp_source, sqp_functions
 
 
@@ -149,7 +150,7 @@ class IpoptSolver:
             ipopt["max_cpu_time"] = s.warm_max_cpu_time
         return {**opts, "ipopt": ipopt}
 
-    def run(self, args: dict, warm: bool = True, budget: bool = False, rti: bool = False,
+    def run(self, args: dict, warm: bool = False, budget: bool = False, rti: bool = False,
             accept=None) -> Solution:
         """One solve with nlpsol's arguments `args` (x0 and, warm, the multipliers lam_x0, lam_g0).
 

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..problem.plan import Plan
-from ..problem.rows import bound_violation  # noqa: F401  (the solvers' measure of a violation)
 
 STOPPED = ("User_Requested_Stop", "Cycle_Budget_Exceeded")
 """Statuses after which a cycle tries no more: the node is stopping, or the cycle's budget is spent."""
