@@ -138,6 +138,12 @@ def has_invariant_row(kind: str, discretization: str) -> bool:
     return kind == "dcc" and discretization != "difference"
 
 
+def invariant_weight(discretization: str, last):
+    """Where DCC's invariant row (:func:`invariant_row`) holds: 1 at every interval with the
+    "invariant" discretisation, else `last` (1 at the horizon's last interval, 0 elsewhere)."""
+    return 1.0 if discretization == "invariant" else last
+
+
 def invariant_row(prm: ComplementarityParameters, configured: ComplementarityParameters, end: tuple, at):
     """DCC's invariant set at an interval's end, h n^T f <= eps / K_bs (14), as a row r <= 0 where `at`
     is 1, and the constant -1 where it is 0 (a knot the variant leaves to the rates); eps is `prm`'s
@@ -155,7 +161,7 @@ def interval_normal_residual(kind: str, discretization: str, prm: Complementarit
     start, end = (tuple(ca.DM(np.asarray(v, float).ravel()) for v in t) for t in (start, end))
     rows = [r for _, r in interval_normal_rows(kind, discretization, prm, dt, start, end)]
     if has_invariant_row(kind, discretization):
-        rows.append(invariant_row(prm, prm, end, 1.0 if discretization == "invariant" or last else 0.0))
+        rows.append(invariant_row(prm, prm, end, invariant_weight(discretization, 1.0 if last else 0.0)))
     return np.max([np.maximum(np.asarray(ca.DM(r), float).ravel(), 0.0) for r in rows], axis=0)
 
 

@@ -34,8 +34,8 @@ import numpy as np
 
 from . import costs
 from .complementarity import (FLAT, ComplementarityParameters, foot_planar_dcc, has_invariant_row,
-                              interval_normal_rows, invariant_row, normal_rates, planar_complementarity,
-                              planar_velocity)
+                              interval_normal_rows, invariant_row, invariant_weight, normal_rates,
+                              planar_complementarity, planar_velocity)
 from .layout import KNOT_WEIGHTS, N_REFERENCE, REFERENCE, Layout, References
 from .plan import Plan
 from .rows import ConstraintRows, bound_violation
@@ -73,7 +73,6 @@ class DCCProblem:
         # rate at both ends (complementarity.DCC_DISCRETIZATIONS)
         self.dcc_difference = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "difference"
         self.dcc_both_ends = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "both_ends"
-        self.dcc_invariant = self.normal_kind == "dcc" and settings.contact.dcc_discretization == "invariant"
         # indices of each foot's contact points, "left" and "right"
         self.feet_index = {foot: [i for i, cp in enumerate(robot.contact_points) if cp.foot == foot]
                             for foot in ("left", "right")}
@@ -258,7 +257,7 @@ class DCCProblem:
             # without it: plans ended with a point 4 mm up carrying 78 N, from which the next
             # horizon has no feasible rate), at every knot with dcc_discretization 'invariant'
             # (docs/design.md, "DCC's invariant set at the knots"). Elsewhere the row is constant.
-            at = 1.0 if self.dcc_invariant else last
+            at = invariant_weight(cfg.contact.dcc_discretization, last)
             for i in range(self.nc):
                 comp.append(invariant_row(prm_relaxed, prm, (FLAT.height(p_end[:, i]),
                                                              ca.dot(FLAT.normal(p_end[:, i]), f_end[:, i])), at))
