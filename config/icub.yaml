@@ -89,6 +89,8 @@
       max_base_velocity: 1.0
       # bound on each quaternion-rate component u_rho [1/s]
       max_quaternion_rate: 2.0
+      # each foot's normal load at the horizon's last knot, at least this share of m|g| (an addition to the report: the plan ends on both feet, from which the next horizon's tail can go on; 0: no such row)
+      terminal_foot_load: 0.0
     weights:
       # Gamma_p: mean contact point towards its target (eq. 57); the authors published 100 [1/m^2]
       contact_centroid: 1000.0
@@ -186,14 +188,16 @@
       tail_knots: 2
       # Ipopt max_iter of the feasible shift's tail solve
       tail_max_iterations: 400
-      # the cold start's first guess: standing, one foot's forces moved to the other (no footstep in it) (standing | unload-left | unload-right)
-      first_guess: unload-left
+      # the cold start's first guess: standing (its plan, then where it takes no step the lift-off continuation of a foot from it), or one foot's forces moved to the other; no footstep in either (standing | unload-left | unload-right)
+      first_guess: standing
       # converged first plans to warm-start from: 'shipped' (config/plans), a folder, or '' for none
       plan_library: shipped
       # the cold start's continuation: relaxations scaled by each factor in turn; the last must be 1
       cold_start_relaxations: [3.0, 1.0]
       # the cold start's last continuation, after the others and the mirrored guess failed
       cold_start_last_relaxations: [30.0, 10.0, 3.0, 1.0]
+      # Ipopt mu_init of the cold start's continuation (it starts with the warm start's pushes, from a guess)
+      cold_start_mu: 0.01
       # the normal variant whose cold plan starts the cold start of another configured variant (dcc | hyperbolic | classical)
       cold_start_normal: dcc
       # a warm cycle: converged (Ipopt), checked (Ipopt stopped at the first feasible iterate that passes the plan checks) or rti (solver.rti_steps SQP steps, then Ipopt if infeasible) (converged | checked | rti)

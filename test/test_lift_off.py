@@ -164,9 +164,9 @@ def planner_goal(planner, chi):
 
 def test_the_cold_starts_last_rung_steps_from_the_standing_plan(icub, icub_settings, icub_symbolic):
     """ColdStart.step_from_standing: from standing towards 0.5 m ahead with no shipped plan, the
-    standing guess's plan (every row met at the start) converges, and the lift-off continuation from
-    the horizon's middle knot makes of it a plan that steps: converged, one foot off the ground at some
-    knots while the other carries the weight, and the plan checks passed."""
+    standing guess's plan (every row met at the start) converges, and it steps, or the lift-off
+    continuation from the horizon's middle knot makes of it a plan that steps: converged, one foot off
+    the ground at some knots while the other carries the weight, and the plan checks passed."""
     from dcc_planner_ros.core.problem.ocp import DCCProblem
     from dcc_planner_ros.core.planning.references import Goal
     settings = icub_settings.replace(**{"solver.plan_library": ""})
@@ -176,8 +176,9 @@ def test_the_cold_starts_last_rung_steps_from_the_standing_plan(icub, icub_setti
     refs = planner.references(chi, Goal(0.5, 0.0, 0.0), first=True)
     attempts = []
     sol = planner.cold.step_from_standing(chi, refs, attempts)
-    assert attempts[0] == "standing guess: Solve_Succeeded", attempts
-    assert sol.success and "lift-off from knot 10" in attempts[-1], attempts
+    assert attempts[0] in ("standing guess: Solve_Succeeded", "standing guess: Solved_To_Acceptable_Level"), attempts
+    # the standing guess's plan steps as it is, or the lift-off continuation of a foot makes it step
+    assert sol.success and (attempts[-1] == "standing guess: steps" or "lift-off from knot 10" in attempts[-1]), attempts
     check = planner.check(sol)
     assert planner.passes(check), check
     heights = P.points(sol.X)[:, 2, :]

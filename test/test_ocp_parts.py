@@ -290,3 +290,52 @@ def test_a_plan_is_the_decision_vector_by_name_and_shifts_by_whole_knots(problem
     np.testing.assert_array_equal(shifted.X[:-1], plan.X[1:])
     np.testing.assert_array_equal(shifted.X[-1], plan.X[-1])
     np.testing.assert_array_equal(shifted.U[-1], plan.U[-1])
+
+
+def test_the_terminal_support_rows_ask_both_feet_loaded_and_the_com_balanced_at_the_last_knot_only(
+        icub, icub_settings, icub_symbolic):
+    """limits.terminal_foot_load: at the horizon's last interval's end each foot carries at least that
+    share of m|g| (one row a foot), the normal forces sum to m|g| within the share and the CoM's
+    vertical speed h_z / m is within 5 cm/s (four rows); elsewhere every such row is the constant -1.
+    The standing state meets them; a foot unloaded, forces short of the weight or a falling CoM
+    violate them by exactly as much as they miss."""
+    share = 0.1
+    settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi",
+                                        "limits.terminal_foot_load": share})
+    P = DCCProblem(icub, settings, icub_symbolic)
+    assert "terminal_foot_load" not in DCCProblem(icub, icub_settings.replace(
+        **{"horizon.knots": 2, "solver.derivatives": "casadi"}), icub_symbolic).rows.terms   # 0: no rows
+    weight = P.robot.mass * 9.81
+    chi = standing_state(P)
+    u, ref = np.zeros(P.nu), np.zeros(N_REFERENCE)
+
+    def rows(x, k):
+        return (np.asarray(P.constraint_terms["terminal_foot_load"](chi, u, x, ref, P.knot_weights[k])).ravel(),
+                np.asarray(P.constraint_terms["terminal_balance"](chi, u, x, ref, P.knot_weights[k])).ravel())
+
+    loads, balance = rows(chi, 0)                       # not the last interval: constant, met
+    assert np.all(loads == -1.0) and np.all(balance == -1.0)
+    F = P.X.get_np(chi, "f")
+    total = F[2].sum()
+    assert total == pytest.approx(weight, rel=2e-3)
+    loads, balance = rows(chi, -1)                      # standing: both feet carry about half
+    for foot, idx in P.feet_index.items():
+        assert loads[list(P.feet_index).index(foot)] == pytest.approx(share * weight - F[2, idx].sum(), abs=1e-9)
+    assert np.all(loads < 0) and np.all(balance <= 0)
+    moved = chi.copy()                                  # the left foot's forces moved to the right foot
+    G = F.copy()
+    G[:, P.feet_index["right"]] += G[:, P.feet_index["left"]].sum(axis=1, keepdims=True) / len(P.feet_index["right"])
+    G[:, P.feet_index["left"]] = 0.0
+    P.X.set_np(moved, "f", G)
+    loads, _ = rows(moved, -1)
+    assert loads[list(P.feet_index).index("left")] == pytest.approx(share * weight, abs=1e-9)
+    short = chi.copy()                                  # the forces at 80 % of their sum
+    P.X.set_np(short, "f", 0.8 * F)
+    _, balance = rows(short, -1)
+    assert balance.max() == pytest.approx((weight - 0.8 * total) - share * weight, abs=1e-9)
+    falling = chi.copy()                                # the CoM falling at 0.2 m/s
+    h = P.X.get_np(falling, "h").copy()
+    h[2] = -0.2 * P.robot.mass
+    P.X.set_np(falling, "h", h)
+    _, balance = rows(falling, -1)
+    assert balance.max() == pytest.approx(0.2 - 0.05, abs=1e-9)

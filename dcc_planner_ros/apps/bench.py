@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from ..core.solvers.codegen import CompileStats, compile_functions
 from ..core.model.robot_model import RobotModel
-from ..core.settings import load_robot_settings
+from ..core.settings import flatten, load_robot_settings
 from ..core.model.symbolic_model import SymbolicModel
 from .model_check import random_configuration
 
@@ -276,6 +276,60 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     return out
 
 
+COLD_STARTS = {
+    # name: the params file's weight doubled (None: the config as it is): the cold starts from standing
+    "config": None,
+    "CoM-velocity weight x2": "weights.com_velocity",
+    "force-distribution weight x2": "weights.force_distribution",
+}
+COLD_START_DISTANCES = (0.5, 1.0, 2.0)
+
+
+def cold_start_cases(robots: list[str], only: list | None = None, distances=COLD_START_DISTANCES,
+                     progress=None) -> list[dict]:
+    """The first plan from standing without the shipped plans (``dcc-planner plans --distance``), towards
+    a goal in each of the 8 directions at each distance, with the config and with each of its weights
+    in COLD_STARTS doubled (a new problem: its own fingerprint, no shipped plan); one case per cold
+    start, then one per robot and change with the median and max over its cold starts."""
+    import tempfile
+    from pathlib import Path
+
+    from ..core.planning.plan_library import DIRECTIONS
+    from .plan_library_build import build_plan_library
+
+    out, done = [], []
+    jobs = [(robot, name) for robot in robots for name in selected(COLD_STARTS, only)]
+    total = len(jobs) * len(DIRECTIONS) * len(distances)
+    for robot, name in jobs:
+        settings = load_robot_settings(robot)
+        weight = COLD_STARTS[name]
+        if weight is not None:
+            settings = settings.replace(**{weight: 2.0 * dict(flatten(settings))[weight]})
+        label = f"{robot} {name}"
+
+        def solved(line: str) -> None:
+            done.append(line)
+            if progress:
+                progress(len(done), total, line)
+        with tempfile.TemporaryDirectory() as folder:
+            records = build_plan_library(settings, folder=Path(folder), distances=list(distances), progress=solved)
+        cases = [{"name": f"cold: {label} {r['direction']} {r['goal_distance_m']:g} m", "robot": robot,
+                  "change": name, "direction": r["direction"], "distance_m": r["goal_distance_m"],
+                  "success": r["success"], "status": r["status"], "iterations": r["iterations"],
+                  "time_s": r["solve_time_s"], "lifted": r["lifted"], "passes": r["kept"],
+                  "attempts": r["attempts"]} for r in records]
+        out += cases
+        its = np.array([c["iterations"] for c in cases], dtype=float)
+        times = np.array([c["time_s"] for c in cases])
+        out.append({"name": f"cold: {label}: all", "robot": robot, "change": name, "summary": True,
+                    "direction": f"all {len(cases)}", "distance_m": None,
+                    "converged": sum(c["success"] for c in cases), "stepping": sum(bool(c["lifted"]) for c in cases),
+                    "passing": sum(c["passes"] for c in cases), "count": len(cases),
+                    "iterations": {"median": float(np.median(its)), "max": float(its.max())},
+                    "time_s": {"median": float(np.median(times)), "max": float(times.max())}})
+    return out
+
+
 PHYSICS = {
     # name: (robot, goal (x, y, yaw)): the walks tracked in MuJoCo (``dcc-planner sim``)
     "icub straight 1 m": ("icub", (1.0, 0.0, 0.0)),
@@ -317,7 +371,7 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
 
 
 def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5, only: list | None = None,
-              out_dir=None) -> dict:
+              out_dir=None, distances=COLD_START_DISTANCES) -> dict:
     """All requested suites, one JSON document, with the commit the code was at when they started."""
     from .results_markdown import commit
     out = {"machine": machine(), "commit": commit(), "cases": []}
@@ -329,6 +383,8 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
         if "solvers" in suites:
             from .solver_bench import solver_cases
             out["cases"] += solver_cases(load_robot_settings(robot), repeats=min(cycles, 3), progress=progress)
+    if "cold" in suites:
+        out["cases"] += cold_start_cases(robots, only=only, distances=distances, progress=progress)
     if "scenarios" in suites:
         out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
     if "physics" in suites:
@@ -360,6 +416,13 @@ def format_table(result: dict) -> str:
                              f"violation {c['constraint_violation']:.1e}  cost {c['cost']:.1f} "
                              f"(converged {c['reference_cost']:.1f})  first control off by "
                              f"{c['first_control_difference']:.2f}  {c['status']}")
+        elif c["name"].startswith("cold") and c.get("summary"):
+            lines.append(f"{c['name']:58s} converged {c['converged']}/{c['count']}  stepping {c['stepping']}  "
+                         f"iterations median {c['iterations']['median']:.0f} max {c['iterations']['max']:.0f}  "
+                         f"time median {c['time_s']['median']:.1f} s max {c['time_s']['max']:.1f} s")
+        elif c["name"].startswith("cold"):
+            lines.append(f"{c['name']:58s} {c['status']:28s} {c['iterations']:5d} it  {c['time_s']:6.1f} s  "
+                         f"{'lifts ' + ', '.join(c['lifted']) if c['lifted'] else 'stands'}")
         elif c["name"].startswith("physics"):
             lines.append(f"{c['name']:40s} {'reached' if c['reached'] else 'NOT reached':11s} error "
                          f"{c['final_goal_error_m']:.3f} m  {'fell' if c['fell'] else 'did not fall'}  "

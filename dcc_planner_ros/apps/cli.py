@@ -169,7 +169,7 @@ def cmd_bench(args) -> int:
 
     bar = Progress("bench")
     result = run_bench(args.suite, args.robot, progress=bar, cycles=args.cycles, only=args.case,
-                       out_dir=args.out)
+                       out_dir=args.out, **({"distances": args.distance} if args.distance else {}))
     bar.close()
     print(format_table(result))
     if args.json:
@@ -372,11 +372,16 @@ def build_parser() -> argparse.ArgumentParser:
         "planner (receding-horizon cycles per derivative strategy, knots and step), scenarios "
         "(closed-loop walks: straight, side, turning, each complementarity variant, TALOS), physics "
         "(walks in MuJoCo), solvers "
-        "(Ipopt, SQP real-time iteration, fatrop from one warm-start point)."))
+        "(Ipopt, SQP real-time iteration, fatrop from one warm-start point), cold (first plans from "
+        "standing without the shipped plans)."))
     b.add_argument("--json", metavar="FILE", help="write the results as JSON to FILE")
-    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "physics", "solvers"],
+    b.add_argument("--suite", action="append", choices=["model", "planner", "scenarios", "physics", "solvers", "cold"],
                    help="suite to run (repeatable; default: model and planner); scenarios: the closed-loop "
-                        "walks in every direction, physics: walks in MuJoCo (long: minutes each)")
+                        "walks in every direction, physics: walks in MuJoCo (long: minutes each), cold: the "
+                        "first plan from standing without the shipped plans, 8 directions at each --distance, "
+                        "with the config and with a weight doubled (--case config, --case x2)")
+    b.add_argument("--distance", action="append", type=float, metavar="M",
+                   help="the cold suite's goal distances (repeatable; default 0.5, 1 and 2 m)")
     b.add_argument("--markdown", metavar="FILE",
                    help="write each suite run as a section of FILE (docs/results.md), keeping the others")
     b.add_argument("--case", action="append",

@@ -16,15 +16,16 @@ import shlex
 import subprocess
 from pathlib import Path
 
-SUITES = ("scenarios", "physics", "planner", "solvers", "model")
+SUITES = ("scenarios", "physics", "cold", "planner", "solvers", "model")
 TITLES = {
     "scenarios": "Closed-loop walks (kinematic robot, lockstep)",
     "physics": "Physics walks (MuJoCo, the plan tracked by the whole-body QP controller)",
+    "cold": "First plans from standing without the shipped plans (cold starts), each direction and distance",
     "planner": "Planner cycles from standing, per derivative strategy (lockstep: the robot waits for each plan)",
     "solvers": "Solvers from one warm-start point (one cycle, its wall time)",
     "model": "Model evaluation (CoM, CMM, feet and their Jacobians)",
 }
-PREFIX = {"scenario": "scenarios", "physics": "physics", "planner": "planner", "solver": "solvers"}
+PREFIX = {"scenario": "scenarios", "physics": "physics", "cold": "cold", "planner": "planner", "solver": "solvers"}
 
 
 def _f(fmt: str, value) -> str:
@@ -75,6 +76,20 @@ COLUMNS = {
         ("failed solves", lambda c: f"{c['failed_solves']}/{c['cycles']}"),
         ("solve median [s]", lambda c: _f(".2f", c["solve_time_s_median"])),
         ("robot time [s]", lambda c: _f(".1f", c["sim_time_s"])),
+    ],
+    "cold": [
+        ("robot", lambda c: c["robot"]),
+        ("params", lambda c: c["change"]),
+        ("goal", lambda c: c["direction"] if c.get("summary") else f"{c['direction']}, {c['distance_m']:g} m"),
+        ("converged", lambda c: f"{c['converged']}/{c['count']}" if c.get("summary") else
+         ("yes" if c["success"] else f"no: {c['status']}")),
+        ("steps", lambda c: f"{c['stepping']}/{c['count']}" if c.get("summary") else
+         (", ".join(c["lifted"]) if c["lifted"] else "stands")),
+        ("iterations", lambda c: f"median {c['iterations']['median']:.0f}, max {c['iterations']['max']:.0f}"
+         if c.get("summary") else str(c["iterations"])),
+        ("time [s]", lambda c: f"median {c['time_s']['median']:.1f}, max {c['time_s']['max']:.1f}"
+         if c.get("summary") else f"{c['time_s']:.1f}"),
+        ("attempts", lambda c: "" if c.get("summary") else "; ".join(c["attempts"])),
     ],
     "planner": [
         ("robot", lambda c: c["robot"]),

@@ -187,6 +187,10 @@ class LimitSettings:
                                      unit="m/s", lo=0.0, hi=10.0)
     max_quaternion_rate: float = param(2.0, "bound on each quaternion-rate component u_rho", unit="1/s",
                                        lo=0.0, hi=100.0)
+    terminal_foot_load: float = param(0.0, "each foot's normal load at the horizon's last knot, at least "
+                                           "this share of m|g| (an addition to the report: the plan ends on "
+                                           "both feet, from which the next horizon's tail can go on; 0: no "
+                                           "such row)", lo=0.0, hi=0.5)
 
 
 @dataclass(frozen=True)
@@ -295,8 +299,9 @@ class SolverSettings:
                                    "(re-solved from the old last knot)", choices=("hold", "feasible"))
     tail_knots: int = param(2, "intervals of each tail solve of the feasible shift", lo=1, hi=50)
     tail_max_iterations: int = param(400, "Ipopt max_iter of the feasible shift's tail solve", lo=1, hi=10000)
-    first_guess: str = param("unload-left", "the cold start's first guess: standing, one foot's forces "
-                                            "moved to the other (no footstep in it)",
+    first_guess: str = param("standing", "the cold start's first guess: standing (its plan, then where "
+                                            "it takes no step the lift-off continuation of a foot from it), "
+                                            "or one foot's forces moved to the other; no footstep in either",
                              choices=("standing", "unload-left", "unload-right"))
     plan_library: str = param("shipped", "converged first plans to warm-start from: 'shipped' "
                                          "(config/plans), a folder, or '' for none")
@@ -305,6 +310,8 @@ class SolverSettings:
     cold_start_last_relaxations: list = param([30.0, 10.0, 3.0, 1.0], "the cold start's last continuation, "
                                                                       "after the others and the mirrored guess failed",
                                               lo=1.0, hi=1e4)
+    cold_start_mu: float = param(1e-2, "Ipopt mu_init of the cold start's continuation (it starts with the "
+                                       "warm start's pushes, from a guess)", lo=1e-12, hi=10.0)
     cold_start_normal: str = param("dcc", "the normal variant whose cold plan starts the cold start of "
                                           "another configured variant", choices=NORMAL_KINDS)
     mode: str = param("converged", "a warm cycle: converged (Ipopt), checked (Ipopt stopped at the first "

@@ -40,6 +40,13 @@ def feet_down(P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) 
     return all(bool(foot_down(P, F, idx, threshold)) for idx in feet_index.values())
 
 
+def lifted_feet(heights: np.ndarray, feet_index: dict) -> list[str]:
+    """The feet whose points are all off the ground (GROUND_HEIGHT) at some knot: the feet that step.
+    `heights` are the points' heights, (knots, nc)."""
+    return [foot for foot, idx in feet_index.items()
+            if np.any(np.all(heights[:, idx] >= GROUND_HEIGHT, axis=1))]
+
+
 def foot_yaw_from_points(points: np.ndarray) -> float:
     """Heading of a foot from its four corner points (3, 4), ordered front-left, front-right, back-left, back-right."""
     front, back = points[:2, :2].mean(axis=1), points[:2, 2:].mean(axis=1)

@@ -2,8 +2,9 @@
 
 From the nearest shipped first plan (plan_library) where one matches, else a continuation: the
 problem solved with its complementarity relaxations scaled by each of
-``solver.cold_start_relaxations`` in turn, from a guess that holds the state at every knot with one
-foot's forces moved to the other foot; then longer continuations and the other foot, a ladder.
+``solver.cold_start_relaxations`` in turn, from a guess that holds the state at every knot (with one
+foot's forces moved to the other foot, or standing on both and then a step from the standing plan);
+then longer continuations and the other foot, a ladder.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from ..model.contact_state import lifted_feet
 from ..problem.layout import References
 from ..problem.ocp import DCCProblem
 from ..solvers.solution import STOPPED, Solution
@@ -55,23 +57,24 @@ class ColdStart:
         return Solution.unsolved(P.plan(Xg, Ug), np.zeros(P.N * P.n_g_block), np.zeros(P.n_w), "guess")
 
     def continuation(self, chi: np.ndarray, refs: References, guess: Solution, warm: bool,
-                     budget: bool = False, relaxations: list | None = None) -> Solution:
+                     budget: bool = False, relaxations: list | None = None, mu: float | None = None) -> Solution:
         """Solved with the relaxations scaled by each of ``solver.cold_start_relaxations`` in turn.
 
-        With ``warm`` the first solve starts with the warm start's small barrier and pushes
-        even without multipliers: from the unloaded-foot guess that keeps Ipopt near it, and
-        the plan steps (with Ipopt's default barrier, measured, the first plan stood still).
+        With ``warm`` the first solve starts with the warm start's small pushes even without
+        multipliers, and its barrier (`mu`, else ``solver.warm_start_mu``): from the unloaded-foot
+        guess that keeps Ipopt near it, and the plan steps (with Ipopt's default barrier and pushes,
+        measured, the first plan stood still).
         """
         spent_s, spent_it = 0.0, 0
         relaxations = self.settings.solver.cold_start_relaxations if relaxations is None else relaxations
         for factor in relaxations[:-1]:
             refs.relaxation = factor
-            guess = self.solver.solve(chi, refs, guess=guess, warm=warm, budget=budget)
+            guess = self.solver.solve(chi, refs, guess=guess, warm=warm, budget=budget, mu=mu)
             warm = True
             spent_s += guess.solve_time_s
             spent_it += guess.iterations
         refs.relaxation = 1.0
-        sol = self.solver.solve(chi, refs, guess=guess, warm=warm)
+        sol = self.solver.solve(chi, refs, guess=guess, warm=warm, mu=mu)
         sol.solve_time_s += spent_s
         sol.iterations += spent_it
         return sol
@@ -83,23 +86,39 @@ class ColdStart:
         of 0.15 m/s) the configured continuation ended in restoration failure, identically every
         cycle; and the ladder is sensitive: a yaw target of 1.8e-21 rad instead of 0 turned its
         success (goal 1 m ahead) into a failure. For a variant other than
-        ``solver.cold_start_normal`` the first try continues from that variant's cold plan. When every
-        rung has failed, the last (:meth:`step_from_standing`): the standing guess's plan, then a step
-        from it by the lift-off continuation."""
+        ``solver.cold_start_normal`` the first try continues from that variant's cold plan. With
+        ``solver.first_guess: standing`` the first try is :meth:`step_from_standing` (the standing
+        guess's plan, then a step from it by the lift-off continuation where it takes none); with an
+        unloaded-foot guess that is the last rung, when every other has failed. The continuations
+        start at the barrier ``solver.cold_start_mu``."""
         mode = self.settings.solver.first_guess
         mirrored = {"unload-left": "unload-right", "unload-right": "unload-left"}.get(mode, mode)
         relax = self.settings.solver.cold_start_relaxations
-        tries = [(mode, None), (mode, [10.0, *relax]), (mirrored, None),
-                 (mode, self.settings.solver.cold_start_last_relaxations)]
+        rung = self.lift_off is not None and self.checker is not None
+        # the standing guess meets every row: with it, its plan and a step from it come first (measured,
+        # iCub from standing 1 m away in 8 directions: docs/history.md, "The cold start from the
+        # standing guess")
+        first = "step" if mode == "standing" and rung else mode
+        mu = self.settings.solver.cold_start_mu
+        tries = [(first, None, mu), (mode, [10.0, *relax], mu), (mirrored, None, mu),
+                 (mode, self.settings.solver.cold_start_last_relaxations, mu)]
         if self.settings.solver.cold_start_normal != self.settings.contact.normal:
-            tries.insert(0, ("seed", None))
+            tries.insert(0, ("seed", None, mu))
         if near:
             # a goal within the settle distance (a turn in place): nothing to step towards yet, so
-            # first the standing guess (measured: from it the first plan of a turn in place by 1.57 rad
-            # converged in 22 iterations, where the unloaded-foot guess ended in restoration failure)
-            tries.insert(0, ("standing", None))
+            # first the standing guess, at the warm start's barrier (measured: from it the first plan of
+            # a turn in place by 1.57 rad converged in 22 iterations, where the unloaded-foot guess
+            # ended in restoration failure)
+            tries.insert(0, ("standing", None, None))
         spent_s, spent_it = 0.0, 0
-        for guess_mode, relaxations in tries:
+        sol = None
+        for guess_mode, relaxations, barrier in tries:
+            if guess_mode == "step":
+                sol = self.step_from_standing(chi, refs, attempts)
+                spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
+                if sol.success or sol.status in STOPPED:
+                    break
+                continue
             if guess_mode == "seed":
                 guess = self.seed_plan(chi, refs, attempts)
                 spent_s, spent_it = spent_s + guess.solve_time_s, spent_it + guess.iterations
@@ -110,12 +129,12 @@ class ColdStart:
                     continue
             else:
                 guess = self.first_guess(chi, guess_mode)
-            sol = self.continuation(chi, refs, guess, warm=True, relaxations=relaxations)
+            sol = self.continuation(chi, refs, guess, warm=True, relaxations=relaxations, mu=barrier)
             attempts.append(sol.status)
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
             if sol.success or sol.status in STOPPED:
                 break
-        if not sol.success and sol.status not in STOPPED and self.lift_off is not None and self.checker is not None:
+        if not sol.success and sol.status not in STOPPED and rung and mode != "standing":
             sol = self.step_from_standing(chi, refs, attempts)
             spent_s, spent_it = spent_s + sol.solve_time_s, spent_it + sol.iterations
         sol.solve_time_s, sol.iterations = spent_s, spent_it
@@ -133,11 +152,15 @@ class ColdStart:
         dynamics by 1.9 (its forces' torque changes the momentum); the standing guess's plan converges
         in 72 iterations (8 s) and stands, and the left foot's lift-off from knot 10 steps, 379
         iterations (21 s), cheaper than standing (2119.9 against 2130.0) and passing the checks."""
-        standing = self.continuation(chi, refs, self.first_guess(chi, "standing"), warm=True)
+        standing = self.continuation(chi, refs, self.first_guess(chi, "standing"), warm=True,
+                                     mu=self.settings.solver.cold_start_mu)
         attempts.append(f"standing guess: {standing.status}")
         spent_s, spent_it = standing.solve_time_s, standing.iterations
         best = standing
-        if standing.status not in STOPPED:
+        steps = standing.success and lifted_feet(self.problem.points(standing.X)[1:, 2, :], self.problem.feet_index)
+        if steps and self.checker.passes(self.checker.check(standing)):
+            attempts.append("standing guess: steps")
+        elif standing.status not in STOPPED:
             F = standing.plan.state("f")[-1, 2, :]
             feet = sorted(self.problem.feet_index, key=lambda foot: F[self.problem.feet_index[foot]].sum())
             for foot in feet:
@@ -148,7 +171,11 @@ class ColdStart:
                 if tried.status in STOPPED:
                     best = tried
                     break
-                if tried.success and self.checker.passes(self.checker.check(tried)):
+                # a continuation that leaves the foot down is no step (measured: towards 1 m back, the
+                # left foot's lift-off converged and passed the checks with both feet down)
+                lifted = tried.success and foot in lifted_feet(self.problem.points(tried.X)[1:, 2, :],
+                                                               self.problem.feet_index)
+                if lifted and self.checker.passes(self.checker.check(tried)):
                     best = tried
                     break
         best.solve_time_s, best.iterations = spent_s, spent_it

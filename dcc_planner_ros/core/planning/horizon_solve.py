@@ -92,18 +92,19 @@ class HorizonSolver:
 
     def solve(self, chi0: np.ndarray, refs: References, guess: Solution | None = None,
               shift_knots: int = 0, warm: bool = True, budget: bool = False, rti: bool = False,
-              unloaded: dict[str, int] | None = None, accept=None) -> Solution:
+              unloaded: dict[str, int] | None = None, accept=None, mu: float | None = None) -> Solution:
         """Solve from initial state chi0, from `guess` shifted by `shift_knots`.
 
         With `accept` (a function of an iterate's Plan), Ipopt stops at the first feasible iterate
         it passes (IpoptSolver.run). With ``warm`` (and ``solver.warm_start``) Ipopt starts from the
         guess's multipliers too, with small pushes and barrier; without, it starts from the guess's
         primal only, as cold. Warm solves, and cold ones with ``budget``, stop at
-        ``solver.warm_max_cpu_time``; `rti` is the bounded cycle (``solver.mode: rti``), from a guess.
+        ``solver.warm_max_cpu_time``; `rti` is the bounded cycle (``solver.mode: rti``), from a guess;
+        `mu` the warm solve's first barrier instead of ``solver.warm_start_mu``.
         """
         args, tail = self.arguments(chi0, refs, guess, shift_knots, unloaded)
         sol = self.ipopt.run(args, warm=warm and guess is not None, budget=budget,
-                             rti=rti and guess is not None, accept=accept)
+                             rti=rti and guess is not None, accept=accept, mu=mu)
         if tail is not None:          # the feasible tail's solve is part of the cycle's time
             sol.solve_time_s += tail.time_s
             sol.report.tail = tail

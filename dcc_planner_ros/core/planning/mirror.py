@@ -3,9 +3,9 @@
 A humanoid is symmetric about its sagittal plane, and so is the OCP: the mirror image of a plan
 towards the left is a plan of the same problem towards the right, the other foot stepping first.
 The shipped first plans of the right-hand directions are solved from the mirror images of the
-left-hand ones (``dcc-planner plans --mirror``): a cold start from standing unloads the foot of
-``solver.first_guess``, and towards the right that is the trailing foot (docs/design.md, "The
-mode search from a shipped plan").
+left-hand ones (``dcc-planner plans --mirror``): a cold start from an unloaded-foot guess
+(``solver.first_guess: unload-left``, with which they were built) unloads that foot, and towards the
+right that is the trailing foot (docs/design.md, "The mode search from a shipped plan").
 
 Which joint is which joint's image, and with which sign, is read from the robot's kinematics, not
 from its joint names alone: the CoM and the contact points of the standing posture with one joint

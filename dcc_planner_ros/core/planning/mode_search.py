@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from ..model.contact_state import GROUND_HEIGHT
+from ..model.contact_state import lifted_feet
 from ..model.robot_model import STANDARD_GRAVITY
 from ..problem.layout import References
 from ..solvers.solution import STOPPED, ModeSearchRecord, Solution
@@ -189,9 +189,10 @@ class ModeSearch:
         heights = P.points(sol.X)[:, 2, :]
         share = share * self.problem.robot.mass * STANDARD_GRAVITY
         candidates = []
+        lifted = lifted_feet(heights[1:], P.feet_index)
         for foot, idx in P.feet_index.items():
             load = F[1:, idx].sum(axis=1)
-            if np.any(np.all(heights[1:, idx] >= GROUND_HEIGHT, axis=1)):
+            if foot in lifted:
                 continue                     # it leaves the ground in this plan
             under = np.nonzero(load < share)[0]
             if under.size:

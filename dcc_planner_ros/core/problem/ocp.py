@@ -262,6 +262,23 @@ class DCCProblem:
                 comp.append(invariant_row(prm_relaxed, prm, (FLAT.height(p_end[:, i]),
                                                              ca.dot(FLAT.normal(p_end[:, i]), f_end[:, i])), at))
                 complementarity.append(("dcc_invariant", 1, "(14)"))
+        if lim.terminal_foot_load > 0:
+            # both feet loaded at the horizon's last knot (an addition to the report; with DCC's
+            # invariant row, loaded is down): the warm start's new tail then goes on from a double
+            # support it can hold, not from mid-step (docs/design.md, "Speed and real time")
+            weight = m * abs(GRAVITY[2])
+            for idx in self.feet_index.values():
+                comp.append(last * (lim.terminal_foot_load * weight - ca.sum2(f_end[2, idx])) - (1 - last))
+                complementarity.append(("terminal_foot_load", 1, "(addition)"))
+            # and balanced vertically: the normal forces within the share of the weight, the CoM's
+            # vertical speed within 5 cm/s (measured: last knots with the CoM falling at 0.21 m/s and
+            # the forces at 56 % of the weight, from which no tail met the rows)
+            vertical = ca.sum2(f_end[2, :]) - weight
+            h_z = X.get(x_end, "h")[2] / m
+            for r in (vertical - lim.terminal_foot_load * weight, -vertical - lim.terminal_foot_load * weight,
+                      h_z - 0.05, -h_z - 0.05):
+                comp.append(last * r - (1 - last))
+                complementarity.append(("terminal_balance", 1, "(addition)"))
         comp = ca.vertcat(*comp)
 
         # ---- costs (57)-(68): each term is 1/2 w |r|^2 of a residual r, at the interval's control

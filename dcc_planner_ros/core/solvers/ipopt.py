@@ -110,12 +110,14 @@ class IpoptSolver:
         self._solvers: dict = {}     # (warm, budget) -> Ipopt; ("rti", steps) -> the bounded cycle
         self.nlp_solver(warm=False, budget=False)
 
-    def nlp_solver(self, warm: bool, budget: bool) -> ca.Function:
-        """The Ipopt solver: `warm` with the warm start's initial point, pushes and barrier; `budget`
-        limited to ``solver.warm_max_cpu_time`` (a cycle), else to ``solver.max_cpu_time``."""
-        key = (warm and self.settings.solver.warm_start, budget)
+    def nlp_solver(self, warm: bool, budget: bool, mu: float | None = None) -> ca.Function:
+        """The Ipopt solver: `warm` with the warm start's initial point, pushes and barrier (`mu`, else
+        ``solver.warm_start_mu``); `budget` limited to ``solver.warm_max_cpu_time`` (a cycle), else to
+        ``solver.max_cpu_time``."""
+        warm = warm and self.settings.solver.warm_start
+        key = (warm, budget) if mu is None or not warm else (warm, budget, mu)
         if key not in self._solvers:
-            name = "dcc" + ("_warm" if key[0] else "") + ("_cycle" if budget else "")
+            name = "dcc" + ("_warm" if warm else "") + ("_cycle" if budget else "") + ("_mu" if len(key) > 2 else "")
             self._solvers[key] = ca.nlpsol(name, "ipopt", self.source, self.ipopt_options(*key))
         return self._solvers[key]
 
@@ -136,7 +138,7 @@ class IpoptSolver:
                 "error_on_fail": False, "qpsol_options": {"error_on_fail": False, "piqp": {"verbose": False}}})
         return self._solvers["rti", steps]
 
-    def ipopt_options(self, warm: bool, budget: bool) -> dict:
+    def ipopt_options(self, warm: bool, budget: bool, mu: float | None = None) -> dict:
         """nlpsol's options of the Ipopt solver `nlp_solver` builds."""
         s, opts = self.settings.solver, self._opts
         ipopt = dict(opts["ipopt"])
@@ -145,13 +147,13 @@ class IpoptSolver:
             ipopt.update({"warm_start_init_point": "yes", "warm_start_bound_push": push,
                           "warm_start_mult_bound_push": push, "warm_start_slack_bound_push": push,
                           "warm_start_bound_frac": push, "warm_start_slack_bound_frac": push,
-                          "mu_init": s.warm_start_mu})
+                          "mu_init": s.warm_start_mu if mu is None else mu})
         if budget:
             ipopt["max_cpu_time"] = s.warm_max_cpu_time
         return {**opts, "ipopt": ipopt}
 
     def run(self, args: dict, warm: bool = False, budget: bool = False, rti: bool = False,
-            accept=None) -> Solution:
+            accept=None, mu: float | None = None) -> Solution:
         """One solve with nlpsol's arguments `args` (x0 and, warm, the multipliers lam_x0, lam_g0).
 
         With `accept` (a function of an iterate's Plan), Ipopt stops at the first iterate that meets
@@ -160,7 +162,7 @@ class IpoptSolver:
         Ipopt's ``User_Requested_Stop``; by the deadline, ``Cycle_Budget_Exceeded``. The bounded cycle
         (`rti`) succeeds when its plan is feasible, converged or not."""
         P = self.problem
-        solver = self.rti_solver() if rti else self.nlp_solver(warm, budget)
+        solver = self.rti_solver() if rti else self.nlp_solver(warm, budget, mu)
         tolerance = self.settings.solver.constraint_tolerance
         if accept is not None and not rti:
             def watch(w: np.ndarray, g: np.ndarray) -> bool:
