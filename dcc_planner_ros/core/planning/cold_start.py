@@ -100,8 +100,9 @@ class ColdStart:
         # standing guess")
         first = "step" if mode == "standing" and rung else mode
         mu = self.settings.solver.cold_start_mu
-        tries = [(first, None, mu), (mode, [10.0, *relax], mu), (mirrored, None, mu),
-                 (mode, self.settings.solver.cold_start_last_relaxations, mu)]
+        tries = [(first, None, mu), (mode, [10.0, *relax], mu)]
+        tries += [(mirrored, None, mu)] if mirrored != mode else []      # the standing guess has no mirror
+        tries += [(mode, self.settings.solver.cold_start_last_relaxations, mu)]
         if self.settings.solver.cold_start_normal != self.settings.contact.normal:
             tries.insert(0, ("seed", None, mu))
         if near:

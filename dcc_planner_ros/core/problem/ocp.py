@@ -264,15 +264,16 @@ class DCCProblem:
                 complementarity.append(("dcc_invariant", 1, "(14)"))
         if lim.terminal_foot_load > 0:
             # both feet loaded at the horizon's last knot (an addition to the report; with DCC's
-            # invariant row, loaded is down): the warm start's new tail then goes on from a double
-            # support it can hold, not from mid-step (docs/design.md, "Speed and real time")
+            # invariant row, loaded is down), so that the warm start's new tail goes on from a double
+            # support rather than mid-step. An option, off: measured, the tail still finds no feasible
+            # continuation (docs/history.md, "A last knot the next horizon can go on from")
             weight = m * abs(GRAVITY[2])
             for idx in self.feet_index.values():
                 comp.append(last * (lim.terminal_foot_load * weight - ca.sum2(f_end[2, idx])) - (1 - last))
                 complementarity.append(("terminal_foot_load", 1, "(addition)"))
             # and balanced vertically: the normal forces within the share of the weight, the CoM's
-            # vertical speed within 5 cm/s (measured: last knots with the CoM falling at 0.21 m/s and
-            # the forces at 56 % of the weight, from which no tail met the rows)
+            # vertical speed within 5 cm/s (measured: last knots with the CoM falling at 0.25 m/s and
+            # the forces at 66 % of the weight, from which no tail met the rows)
             vertical = ca.sum2(f_end[2, :]) - weight
             h_z = X.get(x_end, "h")[2] / m
             for r in (vertical - lim.terminal_foot_load * weight, -vertical - lim.terminal_foot_load * weight,
