@@ -107,7 +107,7 @@ class IpoptSolver:
         t0 = time.perf_counter()
         self.source = nlp_source(problem)
         self.compile_time_s = time.perf_counter() - t0
-        self._solvers: dict = {}     # (warm, budget) -> Ipopt; ("rti", steps) -> the bounded cycle
+        self._solvers: dict = {}     # (warm, budget[, mu]) -> Ipopt; ("rti", steps) -> the bounded cycle
         self.nlp_solver(warm=False, budget=False)
 
     def nlp_solver(self, warm: bool, budget: bool, mu: float | None = None) -> ca.Function:
@@ -115,7 +115,8 @@ class IpoptSolver:
         ``solver.warm_start_mu``); `budget` limited to ``solver.warm_max_cpu_time`` (a cycle), else to
         ``solver.max_cpu_time``."""
         warm = warm and self.settings.solver.warm_start
-        key = (warm, budget) if mu is None or not warm else (warm, budget, mu)
+        plain = mu is None or not warm or mu == self.settings.solver.warm_start_mu
+        key = (warm, budget) if plain else (warm, budget, mu)
         if key not in self._solvers:
             name = "dcc" + ("_warm" if warm else "") + ("_cycle" if budget else "") + ("_mu" if len(key) > 2 else "")
             self._solvers[key] = ca.nlpsol(name, "ipopt", self.source, self.ipopt_options(*key))
