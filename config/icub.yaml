@@ -89,7 +89,7 @@
       max_base_velocity: 1.0
       # bound on each quaternion-rate component u_rho [1/s]
       max_quaternion_rate: 2.0
-      # each foot's normal load at the horizon's last knot at least this share of m|g|, the normal forces' sum within it of m|g| and the CoM's vertical speed within 5 cm/s (an addition to the report, measured as an option; 0: no such rows)
+      # each foot's normal load at the horizon's last knot at least this share of m|g|, the normal forces' sum within it of m|g|, the CoM's velocity within 5 cm/s and the angular momentum within 0.5 kg m^2/s (an addition to the report, measured as an option; 0: no such rows)
       terminal_foot_load: 0.0
     weights:
       # Gamma_p: mean contact point towards its target (eq. 57); the authors published 100 [1/m^2]

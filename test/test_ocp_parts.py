@@ -295,10 +295,10 @@ def test_a_plan_is_the_decision_vector_by_name_and_shifts_by_whole_knots(problem
 def test_the_terminal_support_rows_ask_both_feet_loaded_and_the_com_balanced_at_the_last_knot_only(
         icub, icub_settings, icub_symbolic):
     """limits.terminal_foot_load: at the horizon's last interval's end each foot carries at least that
-    share of m|g| (one row a foot), the normal forces sum to m|g| within the share and the CoM's
-    vertical speed h_z / m is within 5 cm/s (four rows); elsewhere every such row is the constant -1.
-    The standing state meets them; a foot unloaded, forces short of the weight or a falling CoM
-    violate them by exactly as much as they miss."""
+    share of m|g| (one row a foot), the normal forces sum to m|g| within the share, the CoM's velocity
+    h / m is within 5 cm/s and the angular momentum within 0.5 kg m^2/s (a row a side of each); elsewhere
+    every such row is the constant -1. The standing state meets them; a foot unloaded, forces short of
+    the weight, a falling CoM or a turning body violate them by exactly as much as they miss."""
     share = 0.1
     settings = icub_settings.replace(**{"horizon.knots": 2, "solver.derivatives": "casadi",
                                         "limits.terminal_foot_load": share})
@@ -339,3 +339,9 @@ def test_the_terminal_support_rows_ask_both_feet_loaded_and_the_com_balanced_at_
     P.X.set_np(falling, "h", h)
     _, balance = rows(falling, -1)
     assert balance.max() == pytest.approx(0.2 - 0.05, abs=1e-9)
+    turning = chi.copy()                                # a pitch momentum of 2 kg m^2/s
+    h = P.X.get_np(turning, "h").copy()
+    h[4] = 2.0
+    P.X.set_np(turning, "h", h)
+    _, balance = rows(turning, -1)
+    assert balance.size == 14 and balance.max() == pytest.approx(2.0 - 0.5, abs=1e-9)

@@ -188,9 +188,10 @@ class LimitSettings:
     max_quaternion_rate: float = param(2.0, "bound on each quaternion-rate component u_rho", unit="1/s",
                                        lo=0.0, hi=100.0)
     terminal_foot_load: float = param(0.0, "each foot's normal load at the horizon's last knot at least "
-                                           "this share of m|g|, the normal forces' sum within it of m|g| and "
-                                           "the CoM's vertical speed within 5 cm/s (an addition to the "
-                                           "report, measured as an option; 0: no such rows)", lo=0.0, hi=0.5)
+                                           "this share of m|g|, the normal forces' sum within it of m|g|, "
+                                           "the CoM's velocity within 5 cm/s and the angular momentum within "
+                                           "0.5 kg m^2/s (an addition to the report, measured as an option; "
+                                           "0: no such rows)", lo=0.0, hi=0.5)
 
 
 @dataclass(frozen=True)

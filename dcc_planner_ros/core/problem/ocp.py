@@ -263,21 +263,23 @@ class DCCProblem:
                                                              ca.dot(FLAT.normal(p_end[:, i]), f_end[:, i])), at))
                 complementarity.append(("dcc_invariant", 1, "(14)"))
         if lim.terminal_foot_load > 0:
-            # both feet loaded at the horizon's last knot (an addition to the report; with DCC's
-            # invariant row, loaded is down), so that the warm start's new tail goes on from a double
-            # support rather than mid-step. An option, off: measured, the tail still finds no feasible
-            # continuation (docs/history.md, "A last knot the next horizon can go on from")
+            # a last knot the next horizon can go on from (an addition to the report; an option, off):
+            # both feet loaded (with DCC's invariant row, loaded is down), the normal forces balancing
+            # the weight, the CoM's velocity within 5 cm/s and the angular momentum within 0.5 kg m^2/s.
+            # Measured: with the loads and the vertical balance alone the new tail was infeasible in 51
+            # of 52 cycles (the CoM moving sideways at 0.18 m/s, then a pitch momentum of 5.3); with
+            # all of them it is feasible in 14-18 iterations, and a warm cycle takes about 35
+            # (docs/history.md, "A last knot the next horizon can go on from")
             weight = m * abs(GRAVITY[2])
             for idx in self.feet_index.values():
                 comp.append(last * (lim.terminal_foot_load * weight - ca.sum2(f_end[2, idx])) - (1 - last))
                 complementarity.append(("terminal_foot_load", 1, "(addition)"))
-            # and balanced vertically: the normal forces within the share of the weight, the CoM's
-            # vertical speed within 5 cm/s (measured: last knots with the CoM falling at 0.25 m/s and
-            # the forces at 66 % of the weight, from which no tail met the rows)
             vertical = ca.sum2(f_end[2, :]) - weight
-            h_z = X.get(x_end, "h")[2] / m
+            h_end = X.get(x_end, "h")
+            v_com, h_w = h_end[0:3] / m, h_end[3:6]
             for r in (vertical - lim.terminal_foot_load * weight, -vertical - lim.terminal_foot_load * weight,
-                      h_z - 0.05, -h_z - 0.05):
+                      *[sign * v_com[i] - 0.05 for i in range(3) for sign in (1, -1)],
+                      *[sign * h_w[i] - 0.5 for i in range(3) for sign in (1, -1)]):
                 comp.append(last * r - (1 - last))
                 complementarity.append(("terminal_balance", 1, "(addition)"))
         comp = ca.vertcat(*comp)
