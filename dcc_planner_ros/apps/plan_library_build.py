@@ -26,7 +26,6 @@ from ..core.planning.plan_library import (DIRECTIONS, GOAL_DISTANCES, PLANS_DIR,
 from ..core.planning.planner_state import standing_state
 from ..core.planning.receding_horizon import RecedingHorizonPlanner
 from ..core.planning.references import Goal
-from ..core.model.contact_state import lifted_feet
 from ..core.model.robot_model import RobotModel
 from ..core.settings import Settings, WalkSettings
 
@@ -87,7 +86,7 @@ def build_plan_library(settings: Settings, names: list[str] | None = None, folde
                                          grounded=lift_off_grounded)
             record = {"direction": name, "goal_distance_m": distance, "success": sol.success, "status": sol.status,
                       "iterations": sol.iterations, "solve_time_s": round(time.perf_counter() - t0, 2), "kept": ok,
-                      "lifted": _lifted_feet(planner, sol) if sol.success else [],
+                      "lifted": planner.checker.lifted_feet(sol) if sol.success else [],
                       "attempts": list(sol.report.attempts), "fingerprint": fingerprint}
             progress(f"plans: {settings.robot.name} {name} ({distance} m): {sol.status}, {sol.iterations} iterations, "
                      f"{record['solve_time_s']} s, " + (f"lifts {', '.join(record['lifted'])}" if record["lifted"]
@@ -151,11 +150,6 @@ def _lifted_off(planner: RecedingHorizonPlanner, chi, sol: Solution, check, prog
                 best, best_check = tried, tried_check
     best.report.references = refs
     return best, best_check
-
-
-def _lifted_feet(planner: RecedingHorizonPlanner, sol: Solution) -> list[str]:
-    """The feet that leave the ground somewhere in the plan (a plan that steps), by name."""
-    return lifted_feet(planner.problem.points(sol.X)[1:, 2, :], planner.problem.feet_index)
 
 
 def _passes(check, walk: WalkSettings) -> bool:

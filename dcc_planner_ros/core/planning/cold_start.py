@@ -13,7 +13,6 @@ import dataclasses
 
 import numpy as np
 
-from ..model.contact_state import lifted_feet
 from ..problem.layout import References
 from ..problem.ocp import DCCProblem
 from ..solvers.solution import STOPPED, Solution
@@ -158,7 +157,7 @@ class ColdStart:
         attempts.append(f"standing guess: {standing.status}")
         spent_s, spent_it = standing.solve_time_s, standing.iterations
         best = standing
-        steps = standing.success and lifted_feet(self.problem.points(standing.X)[1:, 2, :], self.problem.feet_index)
+        steps = standing.success and self.checker.lifted_feet(standing)
         if steps and self.checker.passes(self.checker.check(standing)):
             attempts.append("standing guess: steps")
         elif standing.status not in STOPPED:
@@ -174,8 +173,7 @@ class ColdStart:
                     break
                 # a continuation that leaves the foot down is no step (measured: towards 1 m back, the
                 # left foot's lift-off converged and passed the checks with both feet down)
-                lifted = tried.success and foot in lifted_feet(self.problem.points(tried.X)[1:, 2, :],
-                                                               self.problem.feet_index)
+                lifted = tried.success and foot in self.checker.lifted_feet(tried)
                 if lifted and self.checker.passes(self.checker.check(tried)):
                     best = tried
                     break

@@ -13,7 +13,6 @@ import dataclasses
 
 import numpy as np
 
-from ..model.contact_state import lifted_feet
 from ..model.robot_model import STANDARD_GRAVITY
 from ..problem.layout import References
 from ..solvers.solution import STOPPED, ModeSearchRecord, Solution
@@ -186,10 +185,9 @@ class ModeSearch:
         from the first knot)."""
         P = self.problem
         F = P.X.get_np(sol.X, "f")[:, 2, :]
-        heights = P.points(sol.X)[:, 2, :]
         share = share * self.problem.robot.mass * STANDARD_GRAVITY
         candidates = []
-        lifted = lifted_feet(heights[1:], P.feet_index)
+        lifted = self.checker.lifted_feet(sol)
         for foot, idx in P.feet_index.items():
             load = F[1:, idx].sum(axis=1)
             if foot in lifted:

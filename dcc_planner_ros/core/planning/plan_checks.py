@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.contact_state import point_load_threshold
+from ..model.contact_state import lifted_feet, point_load_threshold
 from ..problem.complementarity import ComplementarityParameters, interval_normal_residual
 from ..problem.ocp import DCCProblem
 from ..problem.plan import Plan
@@ -49,6 +49,10 @@ class PlanChecker:
                 and check.max_contact_product <= c.max_contact_product
                 and check.max_com_consistency_error <= c.max_com_error
                 and check.max_friction_violation <= c.max_friction_violation)
+
+    def lifted_feet(self, sol: Plan | Solution) -> list[str]:
+        """The feet a plan lifts off the ground at some knot after its first (contact_state.lifted_feet)."""
+        return lifted_feet(self.problem.points(sol.X)[1:, 2, :], self.problem.feet_index)
 
     def check(self, sol: Plan | Solution) -> PlanCheck:
         """Numeric Pinocchio and residuals at every knot of a plan; the slip and h n^T f between knots too."""
