@@ -213,6 +213,10 @@
       enabled: true
       # cycles without progress towards the goal after which the search runs (and again after as many more)
       stall_cycles: 5
+      # cycles after a search that kept no plan before the next seed is tried (a kept plan waits stall_cycles)
+      retry_cycles: 1
+      # a seed's plan is kept only if it changes the contact mode: it lifts a foot at an earlier knot than the cycle's plan, or one that plan keeps down
+      new_mode: true
       # a fall of the distance to the goal that counts as progress [m]
       progress: 0.01
       # a fall of the yaw error that counts as progress [rad]

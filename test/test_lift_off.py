@@ -192,3 +192,29 @@ def test_the_cold_starts_last_rung_steps_from_the_standing_plan(icub, icub_setti
     assert np.all(F[swing][:, stance].sum(axis=1) >= 0.99 * F[swing].sum(axis=1))   # the stance foot carries it
     assert np.all(F.sum(axis=1) > 0.5 * weight)                                     # and nobody flies
     assert sol.iterations > 0 and sol.solve_time_s > 0
+
+
+def test_a_seeds_plan_changes_the_contact_mode_only_if_it_lifts_a_foot_earlier(icub_problem):
+    """ModeSearch.new_mode: of a stall's seeds, only a plan that lifts a foot sooner than the cycle's
+    plan (or one it keeps down) is a new contact mode; after a search that keeps no plan the next
+    seed is tried after mode_search.retry_cycles, not a whole stall."""
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    search = planner.mode_search
+    _, down = plan_with_loads(P, np.full(P.N + 1, 0.5))
+
+    def lifted_at(knot):
+        X = down.X.copy()
+        for k in range(knot, knot + 3):       # both feet up for three knots from `knot`
+            P.X.set_np(X[k], "p_B", P.X.get_np(X[k], "p_B") + [0.0, 0.0, 2 * GROUND_HEIGHT])
+        return Solution.unsolved(P.plan(X, down.U), down.lam_g, down.lam_x, "test plan")
+    at5, at8 = lifted_at(5), lifted_at(8)
+    assert planner.checker.lift_off_knots(at5) == {"left": 5, "right": 5}
+    assert planner.checker.lift_off_knots(down) == {}
+    assert search.new_mode(down, at8) and search.new_mode(at8, at5)
+    assert not search.new_mode(at5, at5) and not search.new_mode(at5, at8) and not search.new_mode(at5, down)
+    ms = P.settings.mode_search
+    search.stalled_cycles = ms.stall_cycles
+    kept = search.kept(down, at5, "library left", 0.0, 0, [])        # not converged: not kept
+    assert kept is down and kept.report.mode_search.kept is None
+    assert search.stalled_cycles == ms.stall_cycles - ms.retry_cycles

@@ -216,7 +216,8 @@ def test_a_touchdown_is_a_foot_coming_down_after_leaving_the_ground(problem):
 
 SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",
                   "sim_time_s", "cycles", "advance_s", "solve_time_s", "real_time_factor", "iterations_median",
-                  "failed_solves", "touchdowns", "max_complementarity_residual", "max_com_consistency_error", "log"]
+                  "failed_solves", "touchdowns", "max_complementarity_residual", "max_com_consistency_error", "log",
+                  "reached_at_s", "longest_stance_without_step_s", "middle_third_speed_m_s", "com_speed_median_m_s"]
 
 
 def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):

@@ -7,6 +7,7 @@ topics of every cycle and the simulated robot's."""
 from pathlib import Path
 
 import numpy as np
+import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -44,7 +45,12 @@ def test_the_first_step_of_a_plan_is_taken_in_physics(icub_settings, tmp_path):
     assert len(off) > 0.5 * len(lifted)
     for r in off:
         assert abs(sum(r.normal_simulated.values()) - weight) < 0.15 * weight
-    summary = summarize(result, robot, goal, float(sim.model.opt.timestep), 0.2)
+    summary = summarize(result, robot, goal, float(sim.model.opt.timestep), 0.2, settings=icub_settings)
+    # its gait: the longest stance without a step runs from the start or a touchdown to the next one
+    # or the walk's end, and a step was taken within the 1.2 s
+    events = [result.records[0].t] + [td["t"] for td in summary["touchdowns"]] + [result.records[-1].t]
+    assert summary["longest_stance_without_step_s"] == pytest.approx(max(np.diff(events)))
+    assert summary["longest_stance_from_s"] in events and summary["reached_at_s"] is None
     assert max(summary["tracking"]["normal_force_rms_of_weight"].values()) < 0.15
     assert summary["stance_slip_max_m"] == stance_slip(result.records) < 0.01
     assert summary["fell"] is False and summary["min_base_height_ratio"] > 0.8

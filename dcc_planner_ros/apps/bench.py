@@ -11,6 +11,7 @@ import os
 import platform
 import statistics
 import time
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -205,27 +206,47 @@ def planner_cases(robot_name: str = "icub", cycles: int = 5, progress=None, only
     return out
 
 
+@dataclass(frozen=True)
+class Scenario:
+    """A walk of the scenario suite: the robot, its goal (x, y, yaw), the settings changed from the
+    robot's config, and its cycles before giving up (walk.max_cycles; None: the suite's): the long
+    walks' is what they take at half targets.com_speed, with a margin."""
+
+    robot: str
+    goal: tuple
+    changes: dict = field(default_factory=dict)
+    max_cycles: int | None = None
+
+
 SCENARIOS = {
-    # name: (robot, goal (x, y, yaw), settings changes): the scenarios of walking ahead and in
-    # every direction, one config
-    "icub straight 1 m": ("icub", (1.0, 0.0, 0.0), {}),
-    "icub to the left": ("icub", (0.0, 0.3, 0.0), {}),
-    "icub to the right": ("icub", (0.0, -0.3, 0.0), {}),
-    "icub backwards": ("icub", (-0.5, 0.0, 0.0), {}),
-    "icub turning in place": ("icub", (0.0, 0.0, 1.57), {}),
-    "icub diagonal with a turn": ("icub", (0.5, -0.3, -0.8), {}),
-    "icub forward-left": ("icub", (0.3, 0.3, 0.0), {}),
-    "icub turning": ("icub", (0.5, 0.2, 0.5), {}),
-    "icub 0.5 m dcc/tanh": ("icub", (0.5, 0.0, 0.0), {}),
-    "icub 0.5 m dcc/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.planar": "relaxed"}),
-    "icub 0.5 m hyperbolic/tanh": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic"}),
-    "icub 0.5 m hyperbolic/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic",
-                                                                "contact.planar": "relaxed"}),
-    "icub 0.5 m classical/tanh": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical"}),
-    "icub 0.5 m classical/relaxed": ("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical",
-                                                               "contact.planar": "relaxed"}),
-    "talos 0.5 m": ("talos", (0.5, 0.0, 0.0), {}),
-    "talos to the side": ("talos", (0.0, 0.3, 0.0), {}),
+    # the walks ahead and in every direction, one config
+    "icub straight 1 m": Scenario("icub", (1.0, 0.0, 0.0)),
+    "icub to the left": Scenario("icub", (0.0, 0.3, 0.0)),
+    "icub to the right": Scenario("icub", (0.0, -0.3, 0.0)),
+    "icub backwards": Scenario("icub", (-0.5, 0.0, 0.0)),
+    "icub turning in place": Scenario("icub", (0.0, 0.0, 1.57)),
+    "icub diagonal with a turn": Scenario("icub", (0.5, -0.3, -0.8)),
+    "icub forward-left": Scenario("icub", (0.3, 0.3, 0.0)),
+    "icub turning": Scenario("icub", (0.5, 0.2, 0.5)),
+    # the long walks, across a room
+    "icub straight 3 m": Scenario("icub", (3.0, 0.0, 0.0), max_cycles=250),
+    "icub backwards 2 m": Scenario("icub", (-2.0, 0.0, 0.0), max_cycles=200),
+    "icub 1 m to the left": Scenario("icub", (0.0, 1.0, 0.0), max_cycles=150),
+    "icub 1 m to the right": Scenario("icub", (0.0, -1.0, 0.0), max_cycles=150),
+    "icub full turn in place": Scenario("icub", (0.0, 0.0, 3.14), max_cycles=100),
+    "icub 2 m ahead, 1 m left, turning": Scenario("icub", (2.0, 1.0, 1.57), max_cycles=250),
+    # the complementarity variants (Table 3 of the report)
+    "icub 0.5 m dcc/tanh": Scenario("icub", (0.5, 0.0, 0.0)),
+    "icub 0.5 m dcc/relaxed": Scenario("icub", (0.5, 0.0, 0.0), {"contact.planar": "relaxed"}),
+    "icub 0.5 m hyperbolic/tanh": Scenario("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic"}),
+    "icub 0.5 m hyperbolic/relaxed": Scenario("icub", (0.5, 0.0, 0.0), {"contact.normal": "hyperbolic",
+                                                                        "contact.planar": "relaxed"}),
+    "icub 0.5 m classical/tanh": Scenario("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical"}),
+    "icub 0.5 m classical/relaxed": Scenario("icub", (0.5, 0.0, 0.0), {"contact.normal": "classical",
+                                                                       "contact.planar": "relaxed"}),
+    "talos 0.5 m": Scenario("talos", (0.5, 0.0, 0.0)),
+    "talos to the side": Scenario("talos", (0.0, 0.3, 0.0)),
+    "talos straight 2 m": Scenario("talos", (2.0, 0.0, 0.0), max_cycles=200),
 }
 
 
@@ -245,9 +266,11 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
     out = []
     names = selected(SCENARIOS, only)
     for i, name in enumerate(names):
-        robot, goal, changes = SCENARIOS[name]
-        settings = load_robot_settings(robot).replace(**changes, **{"walk.max_cycles": max_cycles})
-        folder = Path(out_dir) / name.replace(" ", "_").replace("/", "-") if out_dir else None
+        scenario = SCENARIOS[name]
+        robot, goal = scenario.robot, scenario.goal
+        settings = load_robot_settings(robot).replace(**scenario.changes,
+                                                      **{"walk.max_cycles": scenario.max_cycles or max_cycles})
+        folder = Path(out_dir) / name.replace(" ", "_").replace("/", "-").replace(",", "") if out_dir else None
         summary, _ = run_walk(settings, Goal(*goal), out=folder,
                               progress=(lambda line: progress(i, len(names), f"{name}: {line}")) if progress else
                               (lambda line: None))
@@ -259,6 +282,10 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "final_yaw_error_rad": summary["final_yaw_error_rad"], "touchdowns": len(tds),
                     "alternating": alternating(tds), "failed_solves": summary["failed_solves"],
                     "average_speed_m_s": summary["average_speed_m_s"], "sim_time_s": summary["sim_time_s"],
+                    "reached_at_s": summary["reached_at_s"],
+                    "middle_third_speed_m_s": summary["middle_third_speed_m_s"],
+                    "longest_stance_without_step_s": summary["longest_stance_without_step_s"],
+                    "target_com_speed_m_s": summary["target_com_speed_m_s"],
                     "cold_solve_s": None, "warm_cycle_s": {"median": summary["solve_time_s"]["median"],
                                                            "p95": summary["solve_time_s"]["p95"]},
                     "iterations_median": summary["iterations_median"],
@@ -331,10 +358,11 @@ def cold_start_cases(robots: list[str], only: list | None = None, distances=COLD
 
 
 PHYSICS = {
-    # name: (robot, goal (x, y, yaw)): the walks tracked in MuJoCo (``dcc-planner sim``)
-    "icub straight 1 m": ("icub", (1.0, 0.0, 0.0)),
-    "icub to the left": ("icub", (0.0, 0.3, 0.0)),
-    "talos 0.5 m": ("talos", (0.5, 0.0, 0.0)),
+    # the walks tracked in MuJoCo (``dcc-planner sim``): the scenario suite's, as they are named there
+    name: SCENARIOS[name] for name in ("icub straight 1 m", "icub to the left", "talos 0.5 m", "icub straight 3 m",
+                                       "icub backwards 2 m", "icub 1 m to the left", "icub 1 m to the right",
+                                       "icub full turn in place", "icub 2 m ahead, 1 m left, turning",
+                                       "talos straight 2 m")
 }
 
 
@@ -349,11 +377,12 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
     out = []
     names = selected(PHYSICS, only)
     for i, name in enumerate(names):
-        robot, goal = PHYSICS[name]
-        settings = load_robot_settings(robot)
+        scenario = PHYSICS[name]
+        robot, goal = scenario.robot, scenario.goal
+        settings = load_robot_settings(robot).replace(**scenario.changes)
         with tempfile.TemporaryDirectory() as tmp:
-            folder = Path(out_dir) / ("sim_" + name.replace(" ", "_")) if out_dir else Path(tmp)
-            s = run(settings, Goal(*goal), folder, max_cycles,
+            folder = Path(out_dir) / ("sim_" + name.replace(" ", "_").replace(",", "")) if out_dir else Path(tmp)
+            s = run(settings, Goal(*goal), folder, scenario.max_cycles or max_cycles,
                     progress=(lambda line: progress(i, len(names), f"{name}: {line}")) if progress else
                     (lambda line: None))
         out.append({"name": f"physics: {name}", "robot": robot, "goal": list(goal),
@@ -364,6 +393,9 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
                                                                              "right": float("nan")}),
                     "touchdowns": len(s["touchdowns"]), "failed_solves": s["failed_solves"], "cycles": s["cycles"],
                     "solve_time_s_median": s["solve_time_s"]["median"], "sim_time_s": s["sim_time_s"],
+                    "iterations_median": s["iterations_median"],
+                    "longest_stance_without_step_s": s.get("longest_stance_without_step_s"),
+                    "middle_third_speed_m_s": s.get("middle_third_speed_m_s"),
                     "out": str(folder) if out_dir else None})
         if progress:
             progress(i + 1, len(names), name)

@@ -224,5 +224,6 @@ def _summary(settings, goal, out, rows, points, forces, coms, reached, node_rc, 
     if n:
         com = np.array([[coms[s].poses[0].pose.position.x, coms[s].poses[0].pose.position.y,
                          coms[s].poses[0].pose.position.z] if s in coms else [np.nan] * 3 for s in stamps[:n]])
-        plot_run(t, P, F, com, feet, mass * STANDARD_GRAVITY, summary, out / "demo.png")
+        plot_run(t, P, F, com, feet, mass * STANDARD_GRAVITY, summary, out / "demo.png",
+                 settings.targets.com_speed)
     return summary

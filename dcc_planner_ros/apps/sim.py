@@ -19,6 +19,7 @@ from ..core.planning.references import Goal
 from ..core.settings import Settings
 from ..sim.closed_loop import run_sim
 from ..sim.physics_figures import physics_figures
+from .gait_figures import gait_summary, reached_time
 from .walk import WalkLog
 
 SIM_TOPICS = {"sim/joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
@@ -60,12 +61,34 @@ class SimLog(WalkLog):
             self.log.write(f"sim/{foot}_foot_wrench", w, stamp_ns)
 
 
-def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, log: str | None = None) -> dict:
-    """summary.json (the interfaces' fields of ``sim``: the walk's, and the physics' own)."""
+def gait(result, touchdowns: list[dict], goal: Goal, settings: Settings | None) -> dict:
+    """The simulated walk's gait fields (gait_figures.gait_summary), as walk's: from the simulated CoM
+    and soles, the goal reached at the cycle from which the planner's distances stayed within the
+    tolerances."""
+    recs = result.records
+    if not recs or settings is None:
+        return {}
+    t = np.array([r.t for r in recs])
+    cycles = result.cycles
+    reached_at = reached_time([c["t"] for c in cycles], [c["distance_m"] for c in cycles],
+                              [c["yaw_error_rad"] for c in cycles], settings.walk.goal_tolerance,
+                              settings.walk.yaw_tolerance, result.reached)
+    centroid = np.array([np.mean([r.corners[f].mean(axis=0)[:2] for f in r.corners], axis=0) for r in recs])
+    return {"reached_at_s": reached_at,
+            **gait_summary(t, np.array([r.com[:2] for r in recs]), centroid, (goal.x, goal.y),
+                           [td["t"] for td in touchdowns], reached_at if reached_at is not None else float(t[-1]),
+                           settings.targets.com_speed)}
+
+
+def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, log: str | None = None,
+              settings: Settings | None = None) -> dict:
+    """summary.json (the interfaces' fields of ``sim``: the walk's, and the physics' own; with
+    `settings`, the gait's too)."""
     recs = result.records
     sim_time = recs[-1].t if recs else 0.0
     solves = np.array([c["solve_s"] for c in result.cycles]) if result.cycles else np.zeros(1)
     last = result.cycles[-1] if result.cycles else {}
+    physics = physics_figures(result, robot)
     return {
         "robot": robot.settings.name, "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw},
         "reached": result.reached, "final_goal_error_m": last.get("distance_m"),
@@ -84,7 +107,8 @@ def summarize(result, robot, goal: Goal, dt_control: float, advance_s: float, lo
            for k in ("max_complementarity_residual", "max_com_consistency_error")},
         "log": log,
         **(result.timing.summary() if result.timing is not None else {}),
-        **physics_figures(result, robot),
+        **physics,
+        **gait(result, physics["touchdowns"], goal, settings),
         "cycle_log": result.cycles,
     }
 
@@ -151,7 +175,7 @@ def run(settings: Settings, goal: Goal, out: Path, max_cycles: int, progress=pri
     finally:
         log.close()
     summary = summarize(result, core.problem.robot, goal, float(sim.model.opt.timestep),
-                        settings.walk.advance_knots * settings.horizon.dt, str(out / "sim.mcap"))
+                        settings.walk.advance_knots * settings.horizon.dt, str(out / "sim.mcap"), settings)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     plot(result, out / "sim.png", sim.robot.model)
     return summary

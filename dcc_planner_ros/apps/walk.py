@@ -29,6 +29,7 @@ from ..core.planning.references import Goal
 from ..core.planning.mode_search import mode_search_text
 from ..core.model.robot_model import STANDARD_GRAVITY
 from ..core.settings import Settings
+from .gait_figures import gait_summary, reached_time, speed_panel, swing_spans
 
 
 class WalkRobot:
@@ -92,6 +93,7 @@ class WalkRecord:
     iterations: list = field(default_factory=list)
     status: list = field(default_factory=list)
     distance: list = field(default_factory=list)
+    yaw_error: list = field(default_factory=list)
     checks: list = field(default_factory=list)
     plans: list = field(default_factory=list)
     success: list = field(default_factory=list)            # whether each cycle's solve converged
@@ -297,6 +299,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         **plan_check_maxima(rec.checks),
         "converged_plans": plan_check_maxima([c for c, ok in zip(rec.checks, rec.success) if ok]),
         "average_speed_m_s": float(np.linalg.norm(planner.centroid(chi) - planner.centroid(rec.states[0])) / max(t, 1e-9)),
+        "reached_at_s": reached_time(rec.t[1:], rec.distance, rec.yaw_error, settings.walk.goal_tolerance,
+                                     settings.walk.yaw_tolerance, reached),
         "startup_s": startup_s, "log": str(out / "walk.mcap") if walk_log is not None else None,
         "start": start,
         # the first plan: from a shipped plan (plan_library) or the cold start, and what it took
@@ -309,6 +313,10 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "failed_cycles": [{"cycle": first_cycle + i, "attempts": a, "iterations": it}
                           for i, (ok, a, it) in enumerate(zip(rec.success, rec.attempts, rec.iterations)) if not ok],
     }
+    # how it walked (gait_figures): its longest stance without a step before the goal, its pace
+    summary.update(gait_summary(rec.t, _com_xy(problem, rec.states), _centroid_xy(planner, rec.states),
+                                (goal.x, goal.y), [td["t"] for td in summary["touchdowns"]],
+                                summary["reached_at_s"] if reached else t, settings.targets.com_speed))
     if timing is not None:
         if reached:
             timing.wall_time_to_goal_s = t
@@ -324,6 +332,14 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         plot_walk(problem, rec, summary, out / "walk.png")
     return summary, rec
+
+
+def _com_xy(problem: DCCProblem, states: list) -> np.ndarray:
+    return problem.X.get_np(np.array(states), "com")[:, :2]
+
+
+def _centroid_xy(planner, states: list) -> np.ndarray:
+    return np.array([planner.centroid(c) for c in states])
 
 
 def _record(rec: WalkRecord, cycle: int, result, wall_s: float | None = None) -> None:
@@ -380,6 +396,7 @@ def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, 
         rec.t.append(t)
         rec.states.append(chi)
         rec.distance.append(dist)
+        rec.yaw_error.append(yaw_err)
         progress(_cycle_line(cycle, t, result, result.solution.solve_time_s, dist, yaw_err, rec))
         if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
             break
@@ -444,6 +461,7 @@ def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float,
         chi = executed_state(problem, robot) if robot.plan is not None else rec.states[-1]
         dist, yaw_err = planner.goal_errors(chi, goal)
         rec.distance.append(dist)
+        rec.yaw_error.append(yaw_err)
         progress(_cycle_line(cycle, t, result, wall, dist, yaw_err, rec,
                              f"  plan taken up {knots * problem.dt:.1f} s old"))
         if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
@@ -484,12 +502,14 @@ def plot_walk(problem: DCCProblem, rec: WalkRecord, summary: dict, path: Path) -
     P = problem.points(np.array(rec.states))
     F = np.array([X.get_np(c, "f") for c in rec.states])
     com = np.array([X.get_np(c, "com") for c in rec.states])
-    plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * STANDARD_GRAVITY, summary, path)
+    plot_run(np.array(rec.t), P, F, com, problem.feet_index, problem.robot.mass * STANDARD_GRAVITY, summary, path,
+             summary["target_com_speed_m_s"])
 
 
 def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet: dict, weight: float,
-             summary: dict, path: Path) -> None:
-    """Footsteps and CoM path from above; contact forces per foot; feet heights over time.
+             summary: dict, path: Path, target_speed: float) -> None:
+    """Footsteps and CoM path from above; contact forces per foot; feet heights over time; the CoM's
+    speed over time against `target_speed`, with the steps' timing (gait_figures.speed_panel).
 
     P, F: contact points and forces (T, 3, n_c) at times t; com (T, 3).
     """
@@ -500,8 +520,8 @@ def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet:
     colors = {"left": "tab:blue", "right": "tab:red"}
     order = [0, 1, 3, 2, 0]
     # the path from above across the whole width (a walk is longer than it is wide), forces and heights below
-    fig = plt.figure(figsize=(12, 8.5))
-    grid = fig.add_gridspec(2, 2, height_ratios=[1.1, 1.0])
+    fig = plt.figure(figsize=(12, 11.5))
+    grid = fig.add_gridspec(3, 2, height_ratios=[1.1, 1.0, 0.8])
     ax = fig.add_subplot(grid[0, :])
     for foot, idx in feet.items():
         corners = [idx[i] for i in order]
@@ -534,6 +554,10 @@ def plot_run(t: np.ndarray, P: np.ndarray, F: np.ndarray, com: np.ndarray, feet:
     ax3.set(xlabel="time [s]", ylabel="height [cm]", title="feet heights")
     ax3.legend(fontsize=8)
     ax3.grid(alpha=0.3)
+    ax4 = fig.add_subplot(grid[2, :], sharex=ax2)
+    ok = np.all(np.isfinite(com[:, :2]), axis=1)
+    speed_panel(ax4, t[ok], com[ok, :2], target_speed, summary["touchdowns"], swing_spans(t, P[:, 2, :], feet),
+                colors, summary.get("reached_at_s"))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -337,6 +337,10 @@ class ModeSearchSettings:
                                 "the checks")
     stall_cycles: int = param(5, "cycles without progress towards the goal after which the search runs "
                                  "(and again after as many more)", lo=1, hi=1000)
+    retry_cycles: int = param(1, "cycles after a search that kept no plan before the next seed is tried "
+                                 "(a kept plan waits stall_cycles)", lo=1, hi=1000)
+    new_mode: bool = param(True, "a seed's plan is kept only if it changes the contact mode: it lifts a foot "
+                                 "at an earlier knot than the cycle's plan, or one that plan keeps down")
     progress: float = param(0.01, "a fall of the distance to the goal that counts as progress", unit="m",
                             lo=0.0, hi=1.0)
     progress_yaw: float = param(0.02, "a fall of the yaw error that counts as progress", unit="rad",

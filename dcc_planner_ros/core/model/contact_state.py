@@ -40,11 +40,21 @@ def feet_down(P: np.ndarray, F: np.ndarray, feet_index: dict, threshold: float) 
     return all(bool(foot_down(P, F, idx, threshold)) for idx in feet_index.values())
 
 
+def lift_off_knots(heights: np.ndarray, feet_index: dict) -> dict:
+    """The first knot (row of `heights`, the points' heights (knots, nc)) at which each foot that
+    steps has all its points off the ground (GROUND_HEIGHT); a foot that stays down has none."""
+    out = {}
+    for foot, idx in feet_index.items():
+        up = np.nonzero(np.all(heights[:, idx] >= GROUND_HEIGHT, axis=1))[0]
+        if up.size:
+            out[foot] = int(up[0])
+    return out
+
+
 def lifted_feet(heights: np.ndarray, feet_index: dict) -> list[str]:
     """The feet whose points are all off the ground (GROUND_HEIGHT) at some knot: the feet that step.
     `heights` are the points' heights, (knots, nc)."""
-    return [foot for foot, idx in feet_index.items()
-            if np.any(np.all(heights[:, idx] >= GROUND_HEIGHT, axis=1))]
+    return list(lift_off_knots(heights, feet_index))
 
 
 def foot_yaw_from_points(points: np.ndarray) -> float:

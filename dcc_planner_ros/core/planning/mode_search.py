@@ -27,7 +27,8 @@ def mode_search_text(search: dict) -> str:
     each seed's cost against the cycle's plan's, and which plan was kept."""
     found = ", ".join(f"{seed} {'failed' if c is None else f'{c:.1f}'}" for seed, c in search["found_cost"].items())
     return f"mode search: {found} against {search['cost']:.1f}, " + \
-        (f"kept the plan from the {search['kept']}" if search["kept"] else "not kept")
+        (f"kept the plan from the {search['kept']}" if search["kept"] else
+         "not kept" + (" (the same contact mode)" if search.get("same_mode") else ""))
 
 
 LIFT_OFF_SHARE = 0.1
@@ -137,18 +138,36 @@ class ModeSearch:
             tried, seed, spent_s, spent_it = self.sliding_gate(chi, refs, sol, seed == "less loaded")
         return self.kept(sol, tried, seed, spent_s, spent_it, attempts)
 
+    def new_mode(self, sol: Solution, tried: Solution) -> bool:
+        """Whether a seed's plan changes the cycle's contact mode: it lifts a foot at an earlier knot
+        than the cycle's plan does, or one that plan keeps down (PlanChecker.lift_off_knots).
+
+        Measured on the walk to the left's stall (docs/design.md, "The mode search"): of its ten
+        searches, five kept a plan under 1 % cheaper (211.0 against 211.5) that took no step, each
+        resetting the stall, until the tenth's stepped (160.9)."""
+        before, after = self.checker.lift_off_knots(sol), self.checker.lift_off_knots(tried)
+        return any(k < before.get(foot, np.inf) for foot, k in after.items())
+
     def kept(self, sol: Solution, tried: Solution, seed: str, spent_s: float, spent_it: int,
              attempts: list) -> Solution:
-        """The cheaper of the cycle's plan and a seed's, the seed's only if it converged and passes the
-        plan checks; the cycle's time and iterations are both solves'."""
+        """The cheaper of the cycle's plan and a seed's, the seed's only if it converged, passes the
+        plan checks and, with ``mode_search.new_mode``, changes the contact mode (new_mode); the
+        cycle's time and iterations are both solves'. A search that keeps no plan has the next seed
+        tried after ``mode_search.retry_cycles`` cycles without progress, a kept one after
+        ``stall_cycles``."""
+        ms = self.settings.mode_search
         attempts.append(f"mode search, {seed}: {tried.status}")
         keep = tried.success and tried.cost < sol.cost and self.checker.passes(self.checker.check(tried))
+        same_mode = keep and ms.new_mode and not self.new_mode(sol, tried)
+        keep = keep and not same_mode
+        if not keep:
+            self.stalled_cycles = max(ms.stall_cycles - ms.retry_cycles, 0)
         best = tried if keep else sol
         best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
         best.iterations = sol.iterations + spent_it
         best.report.mode_search = ModeSearchRecord(
             cost=sol.cost, found_cost={seed: tried.cost if tried.success else None}, kept=seed if keep else None,
-            iterations=spent_it, time_s=spent_s)
+            iterations=spent_it, time_s=spent_s, same_mode=same_mode)
         return best
 
     def lift_off_foot(self, sol: Solution) -> tuple[str, int] | None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.contact_state import lifted_feet, point_load_threshold
+from ..model.contact_state import lift_off_knots, lifted_feet, point_load_threshold
 from ..problem.complementarity import ComplementarityParameters, interval_normal_residual
 from ..problem.ocp import DCCProblem
 from ..problem.plan import Plan
@@ -53,6 +53,12 @@ class PlanChecker:
     def lifted_feet(self, sol: Plan | Solution) -> list[str]:
         """The feet a plan lifts off the ground at some knot after its first (contact_state.lifted_feet)."""
         return lifted_feet(self.problem.points(sol.X)[1:, 2, :], self.problem.feet_index)
+
+    def lift_off_knots(self, sol: Plan | Solution) -> dict:
+        """The knot (from 1) at which each foot a plan lifts is first off the ground
+        (contact_state.lift_off_knots): the plan's contact mode, as the mode search compares them."""
+        return {foot: k + 1 for foot, k in lift_off_knots(self.problem.points(sol.X)[1:, 2, :],
+                                                           self.problem.feet_index).items()}
 
     def check(self, sol: Plan | Solution) -> PlanCheck:
         """Numeric Pinocchio and residuals at every knot of a plan; the slip and h n^T f between knots too."""

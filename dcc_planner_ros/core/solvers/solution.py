@@ -31,10 +31,11 @@ class ModeSearchRecord:
     kept: str | None                 # the seed whose plan was kept, None if the cycle's plan was
     iterations: int
     time_s: float
+    same_mode: bool = False          # a cheaper plan, passing the checks, not kept: no new contact mode
 
     def as_dict(self) -> dict:
         return {"cost": self.cost, "found_cost": dict(self.found_cost), "kept": self.kept,
-                "iterations": self.iterations, "time_s": self.time_s}
+                "iterations": self.iterations, "time_s": self.time_s, "same_mode": self.same_mode}
 
 
 @dataclass
