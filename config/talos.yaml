@@ -209,8 +209,10 @@
     mode_search:
       # when the walk stalls, also solve the cycle from a seed (the sliding-gate continuation, or the library seed) and keep the cheaper plan that passes the checks
       enabled: true
-      # cycles without progress towards the goal after which the search runs (and again after as many more)
+      # cycles without progress towards the goal after which the search runs (and again after as many more), before the walk's first step
       stall_cycles: 5
+      # the stall once a foot has been off the ground at a cycle's start (stall_cycles: before the walk's first step)
+      stepping_stall_cycles: 3
       # cycles after a search that kept no plan before the next seed is tried (a kept plan waits stall_cycles)
       retry_cycles: 1
       # a seed's plan is kept only if it changes the contact mode: it lifts a foot at an earlier knot than the cycle's plan, or one that plan keeps down

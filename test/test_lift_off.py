@@ -218,3 +218,28 @@ def test_a_seeds_plan_changes_the_contact_mode_only_if_it_lifts_a_foot_earlier(i
     kept = search.kept(down, at5, "library left", 0.0, 0, [])        # not converged: not kept
     assert kept is down and kept.report.mode_search.kept is None
     assert search.stalled_cycles == ms.stall_cycles - ms.retry_cycles
+
+
+def test_a_stall_is_counted_with_both_feet_down_and_is_shorter_once_the_walk_has_stepped(icub_problem):
+    """ModeSearch.stalled: cycles without progress count only with both feet on the ground (a foot in
+    the air is a step under way); a stall is mode_search.stall_cycles long before the walk's first
+    step, stepping_stall_cycles after it."""
+    from dcc_planner_ros.core.planning.references import Goal
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    search = planner.mode_search
+    ms = P.settings.mode_search
+    assert ms.stepping_stall_cycles < ms.stall_cycles
+    chi = standing_state(P)
+    goal = Goal(1.0, 0.0, 0.0)
+    flags = [search.stalled(chi, goal) for _ in range(ms.stall_cycles + 1)]
+    assert flags == [False] * ms.stall_cycles + [True] and not search.stepped
+    up = chi.copy()
+    P.X.set_np(up, "p_B", P.X.get_np(chi, "p_B") + [0.0, 0.0, 2 * GROUND_HEIGHT])   # both feet in the air
+    search.reset()
+    counts = []
+    for _ in range(3):
+        search.stalled(up, goal)
+        counts.append(search.stalled_cycles)
+    assert counts == [0, 0, 0] and search.stepped
+    assert [search.stalled(chi, goal) for _ in range(ms.stepping_stall_cycles)][-1]

@@ -336,7 +336,9 @@ class ModeSearchSettings:
                                 "continuation, or the library seed) and keep the cheaper plan that passes "
                                 "the checks")
     stall_cycles: int = param(5, "cycles without progress towards the goal after which the search runs "
-                                 "(and again after as many more)", lo=1, hi=1000)
+                                 "(and again after as many more), before the walk's first step", lo=1, hi=1000)
+    stepping_stall_cycles: int = param(3, "the stall once a foot has been off the ground at a cycle's start "
+                                          "(stall_cycles: before the walk's first step)", lo=1, hi=1000)
     retry_cycles: int = param(1, "cycles after a search that kept no plan before the next seed is tried "
                                  "(a kept plan waits stall_cycles)", lo=1, hi=1000)
     new_mode: bool = param(True, "a seed's plan is kept only if it changes the contact mode: it lifts a foot "

@@ -1,10 +1,11 @@
 """The mode search: ways out of a contact mode's local minimum when the walk stalls.
 
 A contact mode is a local minimum of the NLP where the foot that would step is down. When the walk
-has not come nearer its goal for ``mode_search.stall_cycles`` cycles, the cycle is solved again from
-a seed (a lift-off continuation, a shipped plan, its mirror image, a sliding-gate continuation), and
-the cheaper plan is kept if it converged and passes the plan checks. Where the foot goes and when it
-lands stay the solver's.
+has not come nearer its goal for ``mode_search.stall_cycles`` cycles (``stepping_stall_cycles`` once
+it has stepped), the cycle is solved again from a seed (a lift-off continuation, a shipped plan, its
+mirror image, a sliding-gate continuation), and the seed's plan is kept if it converged, passes the
+plan checks, costs less and changes the contact mode. Where the foot goes and when it lands stay
+the solver's.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from ..model.contact_state import lift_off_knots
 from ..model.robot_model import STANDARD_GRAVITY
 from ..problem.layout import References
 from ..solvers.solution import STOPPED, ModeSearchRecord, Solution
@@ -42,7 +44,7 @@ class ModeSearch:
     """Counts the cycles without progress and searches from the seeds; `library` returns the plan
     library (or None)."""
 
-    MEMORY = ("best", "stalled_cycles", "searches", "lift_off_tried")
+    MEMORY = ("best", "stalled_cycles", "searches", "lift_off_tried", "stepped")
     """What a cycle carries to the next (the walk's record of progress)."""
 
     def __init__(self, solver: HorizonSolver, checker: PlanChecker, references: ReferencePolicy, library):
@@ -60,13 +62,24 @@ class ModeSearch:
         self.stalled_cycles = 0                            # cycles since either last fell by the progress
         self.searches = 0                                  # mode searches since the last progress
         self.lift_off_tried = False                        # the lift-off continuation since then
+        self.stepped = False                               # a foot seen off the ground at a cycle's start
+
+    def stall_length(self) -> int:
+        """The cycles without progress that make a stall: ``mode_search.stall_cycles`` before the walk's
+        first step, ``stepping_stall_cycles`` once a foot has been off the ground. Measured: a stall of 3
+        from standing searched before the first step of the straight walk in MuJoCo, kept a plan
+        that needed none, and the robot fell (docs/history.md, "A stall of 3 cycles")."""
+        ms = self.settings.mode_search
+        return ms.stepping_stall_cycles if self.stepped else ms.stall_cycles
 
     def stalled(self, chi: np.ndarray, goal: Goal) -> bool:
-        """Whether the walk has not come nearer its goal for ``mode_search.stall_cycles`` cycles, with
-        the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM closer by
-        ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have been. After
-        a search the count starts again."""
+        """Whether the walk has not come nearer its goal for stall_length() cycles with both feet on the
+        ground, the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM
+        closer by ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have
+        been. After a search the count starts again."""
         ms, X = self.settings.mode_search, self.problem.X
+        swinging = bool(lift_off_knots(self.problem.points(chi)[2][None, :], self.problem.feet_index))
+        self.stepped = self.stepped or swinging
         d, yaw = self.references.goal_errors(chi, goal)
         # the feet's centroid moves only when a foot steps, so the CoM counts too: a walk between two
         # steps is not stalled (the base's heading does not: a standing iCub's pelvis twists 0.3 rad
@@ -77,10 +90,12 @@ class ModeSearch:
         if self.best is None or np.any(errors < self.best - thresholds):
             self.best = errors if self.best is None else np.minimum(errors, self.best)
             self.stalled_cycles, self.searches, self.lift_off_tried = 0, 0, False
-        else:
+        elif not swinging:
+            # a foot in the air is a step under way, not a stall (measured: with the count running, the
+            # walk to the left searched four times while its kept step swung, none of them kept)
             self.stalled_cycles += 1
         return (ms.enabled and self.problem.foot_twist and not within_tolerance(self.settings.walk, d, yaw)
-                and self.stalled_cycles >= ms.stall_cycles)
+                and self.stalled_cycles >= self.stall_length())
 
     def search(self, chi: np.ndarray, refs: References, sol: Solution, attempts: list) -> Solution:
         """The stalled cycle solved again from a seed, one a search. A stall's first search is the
@@ -153,15 +168,15 @@ class ModeSearch:
         """The cheaper of the cycle's plan and a seed's, the seed's only if it converged, passes the
         plan checks and, with ``mode_search.new_mode``, changes the contact mode (new_mode); the
         cycle's time and iterations are both solves'. A search that keeps no plan has the next seed
-        tried after ``mode_search.retry_cycles`` cycles without progress, a kept one after
-        ``stall_cycles``."""
+        tried after ``mode_search.retry_cycles`` cycles without progress, a kept one after a stall
+        (stall_length)."""
         ms = self.settings.mode_search
         attempts.append(f"mode search, {seed}: {tried.status}")
         keep = tried.success and tried.cost < sol.cost and self.checker.passes(self.checker.check(tried))
         same_mode = keep and ms.new_mode and not self.new_mode(sol, tried)
         keep = keep and not same_mode
         if not keep:
-            self.stalled_cycles = max(ms.stall_cycles - ms.retry_cycles, 0)
+            self.stalled_cycles = max(self.stall_length() - ms.retry_cycles, 0)
         best = tried if keep else sol
         best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
         best.iterations = sol.iterations + spent_it
