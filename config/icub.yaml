@@ -149,6 +149,8 @@
       foot_yaw_from: other
       # within this distance of the goal the desired CoM speed falls linearly to zero [m]
       slow_down_distance: 0.2
+      # the CoM's mean velocity over the walk at |x'*| (eq. 58 over the walk): the horizon-end CoM target (weights.terminal_com) is put ahead by the distance the CoM has fallen behind |x'*| t since the walk's start, at most this (0: not used) [m]
+      pace_lead: 0.0
       # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)
       com_velocity_axes: heading
     solver:

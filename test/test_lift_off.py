@@ -243,3 +243,19 @@ def test_a_stall_is_counted_with_both_feet_down_and_is_shorter_once_the_walk_has
         counts.append(search.stalled_cycles)
     assert counts == [0, 0, 0] and search.stepped
     assert [search.stalled(chi, goal) for _ in range(ms.stepping_stall_cycles)][-1]
+
+
+def test_a_kept_plan_has_until_its_lift_off_before_the_stall_counts_again(icub_problem, monkeypatch):
+    P = icub_problem
+    planner = RecedingHorizonPlanner(P)
+    search = planner.mode_search
+    _, down = plan_with_loads(P, np.full(P.N + 1, 0.5))
+    X = down.X.copy()
+    for k in (9, 10, 11):
+        P.X.set_np(X[k], "p_B", P.X.get_np(X[k], "p_B") + [0.0, 0.0, 2 * GROUND_HEIGHT])
+    step = Solution.unsolved(P.plan(X, down.U), down.lam_g, down.lam_x, "test plan")
+    step.success, step.cost, down.cost = True, 1.0, 2.0
+    monkeypatch.setattr(search.checker, "passes", lambda check: True)     # the rule, not the plan checks
+    kept = search.kept(down, step, "left foot", 0.0, 0, [])
+    assert kept is step and kept.report.mode_search.kept == "left foot"
+    assert search.stalled_cycles == -(9 // P.settings.walk.advance_knots)

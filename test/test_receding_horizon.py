@@ -216,8 +216,9 @@ def test_a_touchdown_is_a_foot_coming_down_after_leaving_the_ground(problem):
 
 SUMMARY_FIELDS = ["robot", "complementarity", "goal", "reached", "final_goal_error_m", "final_yaw_error_rad",
                   "sim_time_s", "cycles", "advance_s", "solve_time_s", "real_time_factor", "iterations_median",
-                  "failed_solves", "touchdowns", "max_complementarity_residual", "max_com_consistency_error", "log",
-                  "reached_at_s", "longest_stance_without_step_s", "middle_third_speed_m_s", "com_speed_median_m_s"]
+                  "iterations_total", "failed_solves", "touchdowns", "max_complementarity_residual",
+                  "max_com_consistency_error", "log", "reached_at_s", "longest_stance_without_step_s",
+                  "middle_third_speed_m_s", "com_speed_median_m_s"]
 
 
 def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
@@ -382,3 +383,29 @@ def test_the_mode_search_runs_after_the_configured_cycles_without_progress(probl
     at_goal = Goal(*planner.centroid(chi), 0.0)
     planner.reset()
     assert not any(planner.mode_search.stalled(chi, at_goal) for _ in range(2 * ms.stall_cycles))
+
+
+def test_the_pace_leads_the_horizon_end_target_by_the_coms_lag_behind_the_asked_speed(problem, icub_settings):
+    """references.Pace (targets.pace_lead): the lag is |x'*| dt less the CoM's approach to the goal,
+    summed over the cycles and kept within [0, pace_lead]; the horizon-end CoM target is put that much
+    farther towards the goal, capped there."""
+    from dcc_planner_ros.core.planning.references import Pace, ReferencePolicy
+    v = icub_settings.targets.com_speed
+    off = Pace(icub_settings)
+    assert [off.lead(2.0, 0.2), off.lead(2.0, 0.2)] == [0.0, 0.0]            # pace_lead 0: not used
+    pace = Pace(icub_settings.replace(**{"targets.pace_lead": 0.1}))
+    assert pace.lead(2.0, 0.0) == 0.0                                          # the walk's start
+    assert pace.lead(2.0, 0.2) == pytest.approx(v * 0.2)                       # standing still: behind
+    assert pace.lead(2.0 - 0.5 * v * 0.2, 0.2) == pytest.approx(1.5 * v * 0.2)  # at half the speed
+    assert pace.lead(2.0 - 0.5 * v * 0.2, 0.4) == pytest.approx(0.1)           # within pace_lead
+    assert pace.lead(2.0 - 0.5 * v * 0.2 - 0.5, 0.2) == 0.0                    # ahead of the pace: none
+    policy = ReferencePolicy(problem)
+    chi = standing_state(problem)
+    com = problem.X.get_np(chi, "com")[:2]
+    goal = Goal(com[0] + 2.0, com[1], 0.0)
+    reach = v * problem.N * problem.dt
+    plain, led = policy.references(chi, goal), policy.references(chi, goal, lead=0.1)
+    assert plain.com_target[0] - com[0] == pytest.approx(reach)
+    assert led.com_target[0] - com[0] == pytest.approx(reach + 0.1)
+    near = Goal(com[0] + reach + 0.05, com[1], 0.0)
+    assert policy.references(chi, near, lead=0.1).com_target[0] == pytest.approx(near.x)   # not past the goal

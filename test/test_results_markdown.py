@@ -67,3 +67,27 @@ def test_the_readme_table_is_the_results_files():
     readme = (RESULTS.parents[1] / "README.md").read_text()
     block = readme[readme.index(rm.GLANCE):readme.index(rm.GLANCE_END) + len(rm.GLANCE_END)]
     assert block == rm.glance(RESULTS.read_text())
+
+
+def test_a_walk_suite_measured_in_parts_keeps_the_other_walks_and_names_each_rows_commit(tmp_path):
+    """`bench --suite scenarios --case NAME --markdown FILE` replaces that walk's row and keeps the
+    others', each row naming the commit it was measured at; the command is the whole suite's."""
+    raw = json.loads(RESULTS.with_suffix(".json").read_text())
+    path = tmp_path / "docs" / "results.md"
+    path.parent.mkdir()
+    path.write_text(RESULTS.read_text())
+    path.with_suffix(".json").write_text(RESULTS.with_suffix(".json").read_text())
+    old = raw["scenarios"]["cases"]
+    again = dict(old[1], final_goal_error_m=0.001, commit="ignored")
+    new = {"name": "scenario: a walk not measured before", **{k: v for k, v in old[0].items() if k != "name"}}
+    result = {"machine": raw["scenarios"]["machine"], "commit": "abcdef0123", "cases": [again, new]}
+    rm.write(path, result, ["--suite", "scenarios", "--case", "x", "--case", "y", "--markdown", str(path)])
+    after = json.loads(path.with_suffix(".json").read_text())["scenarios"]
+    names = [c["name"] for c in after["cases"]]
+    assert names[:len(old)] == [c["name"] for c in old] and names[-1] == new["name"]
+    assert after["cases"][1]["final_goal_error_m"] == 0.001 and after["cases"][1]["commit"] == "abcdef0123"
+    assert after["cases"][0]["commit"] == raw["scenarios"]["commit"]          # kept, with its own commit
+    assert after["command"] == "dcc-planner bench --suite scenarios"
+    header, rows = rm.tables(path.read_text())["scenarios"]
+    column = header.index("commit")
+    assert rows[1][column] == "`abcdef0`" and rows[0][column] == f"`{raw['scenarios']['commit'][:7]}`"

@@ -288,7 +288,7 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
                     "target_com_speed_m_s": summary["target_com_speed_m_s"],
                     "cold_solve_s": None, "warm_cycle_s": {"median": summary["solve_time_s"]["median"],
                                                            "p95": summary["solve_time_s"]["p95"]},
-                    "iterations_median": summary["iterations_median"],
+                    "iterations_median": summary["iterations_median"], "iterations_total": summary["iterations_total"],
                     "real_time_factor": summary["real_time_factor"],
                     "max_complementarity_residual": summary["max_complementarity_residual"],
                     "max_com_consistency_error": summary["max_com_consistency_error"],

@@ -177,8 +177,10 @@ def cmd_bench(args) -> int:
         Path(args.json).write_text(json.dumps(result, indent=2))
         print(f"wrote {args.json}")
     if args.markdown:
+        from .bench import PHYSICS, SCENARIOS
         from .results_markdown import write
-        suites = write(Path(args.markdown), result, args.argv)
+        order = [f"scenario: {n}" for n in SCENARIOS] + [f"physics: {n}" for n in PHYSICS]
+        suites = write(Path(args.markdown), result, args.argv, order)
         print(f"wrote the {', '.join(suites)} section(s) of {args.markdown}")
     return 0
 

@@ -39,6 +39,11 @@ def _split(per_iteration: float | None, function_share: float | None) -> str:
     return f"{per_iteration * function_share:.0f} / {per_iteration * (1 - function_share):.0f}"
 
 
+def _row_commit(c: dict) -> str:
+    """A walk's own commit, where its suite was measured in parts (merged); else the section's."""
+    return f"`{c['commit'].split()[0][:7]}`" if c.get("commit") else "the section's"
+
+
 def _name(c: dict) -> str:
     return c["name"].split(": ", 1)[1] if ": " in c["name"] else c["name"]
 
@@ -60,10 +65,12 @@ COLUMNS = {
         ("longest stance without a step [s]", lambda c: _f(".1f", c.get("longest_stance_without_step_s"))),
         ("solve median [s]", lambda c: _f(".2f", c["warm_cycle_s"]["median"])),
         ("iterations", lambda c: _f(".0f", c["iterations_median"])),
+        ("iterations, all cycles", lambda c: str(c["iterations_total"]) if c.get("iterations_total") is not None else ""),
         ("complementarity", lambda c: _f(".1e", c["max_complementarity_residual"])),
         ("loaded slip [m/s]", lambda c: _f(".1e", c["max_loaded_slip_speed_m_s"])),
         ("h n^T f [N m]", lambda c: _f(".1e", c["max_contact_product_N_m"])),
         ("CoM vs joints [m]", lambda c: _f(".1e", c["max_com_consistency_error"])),
+        ("commit", lambda c: _row_commit(c)),
     ],
     "physics": [
         ("walk", _name),
@@ -82,6 +89,7 @@ COLUMNS = {
         ("robot time [s]", lambda c: _f(".1f", c["sim_time_s"])),
         ("middle third [m/s]", lambda c: _f(".3f", c.get("middle_third_speed_m_s"))),
         ("longest stance without a step [s]", lambda c: _f(".1f", c.get("longest_stance_without_step_s"))),
+        ("commit", lambda c: _row_commit(c)),
     ],
     "cold": [
         ("robot", lambda c: c["robot"]),
@@ -189,7 +197,8 @@ def section(suite: str, cases: list[dict], command: str, machine: dict, at: str,
     heads = [h for h, _ in COLUMNS[suite]]
     lines = [f"<!-- suite: {suite} -->", f"## {TITLES[suite]}", "",
              f"- command: `{command}`",
-             f"- commit: `{revision}`, measured {at}",
+             (f"- commit: each row's (the commit column); the last rows measured {at} at `{revision}`"
+              if any(c.get("commit") for c in cases) else f"- commit: `{revision}`, measured {at}"),
              f"- machine: {machine['cores']} cores, {machine['cpu']}{_instruction_sets(machine)}; "
              f"Python {machine['python']}, CasADi {machine['casadi']}, Pinocchio {machine['pinocchio']}", "",
              "| " + " | ".join(heads) + " |",
@@ -236,9 +245,10 @@ def tables(text: str) -> dict[str, tuple[list[str], list[list[str]]]]:
     return out
 
 
-def write(path: Path, result: dict, argv: list[str]) -> list[str]:
+def write(path: Path, result: dict, argv: list[str], order: list[str] | None = None) -> list[str]:
     """Replace the sections of the suites in `result` in the file at `path`, and their cases in the
-    JSON file beside it (``results.json``: what each table was made from); returns the suites written."""
+    JSON file beside it (``results.json``: what each table was made from); returns the suites written.
+    A walk suite run in part (MERGED) keeps its other rows, in `order` (case names) where given."""
     path = Path(path)
     raw_path = path.with_suffix(".json")
     raw = json.loads(raw_path.read_text()) if raw_path.exists() else {}
@@ -248,6 +258,10 @@ def write(path: Path, result: dict, argv: list[str]) -> list[str]:
     at = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     revision = result.get("commit") or commit()
     for suite, cases in by_suite.items():
+        if suite in MERGED and "--case" in argv and suite in raw:
+            raw[suite] = merged(raw[suite], cases, _command_for(_without_cases(argv), suite), revision, at,
+                                result["machine"], order)
+            continue
         raw[suite] = {"command": _command_for(argv, suite), "commit": revision, "at": at,
                       "machine": result["machine"], "cases": cases}
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -257,6 +271,35 @@ def write(path: Path, result: dict, argv: list[str]) -> list[str]:
     if "scenarios" in by_suite and readme.exists() and GLANCE in readme.read_text():
         readme.write_text(with_glance(readme.read_text(), path.read_text()))
     return list(by_suite)
+
+
+MERGED = ("scenarios", "physics")
+"""The walk suites, each walk minutes to an hour of planning: a run of some of their cases (``--case``)
+replaces those rows and keeps the others, each row naming the commit it was measured at."""
+
+
+def merged(old: dict, cases: list[dict], command: str, revision: str, at: str, machine: dict,
+           order: list[str] | None = None) -> dict:
+    """A walk suite's record with `cases` in place of the old cases of the same names, the others
+    kept; each case carries its commit and time (an old one without them, its suite's). The rows in
+    `order` (case names) come first, in it; then the others, old before new."""
+    rows = {c["name"]: {"commit": old["commit"], "at": old["at"], **c} for c in old["cases"]}
+    rows.update({c["name"]: {**c, "commit": revision, "at": at} for c in cases})
+    order = order or []
+    ranked = sorted(rows.values(), key=lambda c: order.index(c["name"]) if c["name"] in order else len(order))
+    return {"command": command, "commit": revision, "at": at, "machine": machine, "cases": ranked}
+
+
+def _without_cases(argv: list[str]) -> list[str]:
+    """The command line without its --case selections (the whole suite's)."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--case":
+            i += 2
+            continue
+        out.append(argv[i])
+        i += 1
+    return out
 
 
 def render(raw: dict) -> str:

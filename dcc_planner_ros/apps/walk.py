@@ -290,7 +290,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
         "solve_time_s": {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)),
                          "max": float(times.max())},
         "real_time_factor": float(np.median(times)) / (advance * problem.dt),
-        "iterations_median": float(np.median(rec.iterations)), "failed_solves": sum(not ok for ok in rec.success),
+        "iterations_median": float(np.median(rec.iterations)), "iterations_total": int(sum(rec.iterations)),
+        "failed_solves": sum(not ok for ok in rec.success),
         **iteration_costs(rec),
         "touchdowns": walk_touchdowns(problem, rec.t, rec.states),
         # the checks of every solve (a loaded foot should not slide: the relaxed planar condition

@@ -264,6 +264,10 @@ class TargetSettings:
                                choices=("mean", "other"))
     slow_down_distance: float = param(0.2, "within this distance of the goal the desired CoM speed "
                                       "falls linearly to zero", unit="m", lo=0.0, hi=10.0)
+    pace_lead: float = param(0.0, "the CoM's mean velocity over the walk at |x'*| (eq. 58 over the walk): the "
+                                  "horizon-end CoM target (weights.terminal_com) is put ahead by the distance the "
+                                  "CoM has fallen behind |x'*| t since the walk's start, at most this (0: not "
+                                  "used)", unit="m", lo=0.0, hi=5.0)
     com_velocity_axes: str = param("heading", "W_v's axes (eq. 58): along and across the direction to the goal "
                                              "(travel) or the feet's yaw target (heading)",
                                    choices=("travel", "heading"))

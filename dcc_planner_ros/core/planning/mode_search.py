@@ -60,6 +60,7 @@ class ModeSearch:
         """Forget the progress: no best errors yet, no stall, no search."""
         self.best: np.ndarray | None = None                # the least errors to the goal so far (stalled)
         self.stalled_cycles = 0                            # cycles since either last fell by the progress
+        #                                                    (negative: a kept plan's cycles to its lift-off)
         self.searches = 0                                  # mode searches since the last progress
         self.lift_off_tried = False                        # the lift-off continuation since then
         self.stepped = False                               # a foot seen off the ground at a cycle's start
@@ -169,7 +170,7 @@ class ModeSearch:
         plan checks and, with ``mode_search.new_mode``, changes the contact mode (new_mode); the
         cycle's time and iterations are both solves'. A search that keeps no plan has the next seed
         tried after ``mode_search.retry_cycles`` cycles without progress, a kept one after a stall
-        (stall_length)."""
+        (stall_length) counted from the kept plan's lift-off."""
         ms = self.settings.mode_search
         attempts.append(f"mode search, {seed}: {tried.status}")
         keep = tried.success and tried.cost < sol.cost and self.checker.passes(self.checker.check(tried))
@@ -177,6 +178,12 @@ class ModeSearch:
         keep = keep and not same_mode
         if not keep:
             self.stalled_cycles = max(self.stall_length() - ms.retry_cycles, 0)
+        else:
+            # a kept plan has the cycles until its own lift-off before the stall counts again (measured:
+            # the walk to the left's kept step was searched again 3 cycles later, both feet still down
+            # as its plan shifted its weight, and the search found the same mode)
+            lift = min(self.checker.lift_off_knots(tried).values(), default=0)
+            self.stalled_cycles = -(lift // self.settings.walk.advance_knots)
         best = tried if keep else sol
         best.solve_time_s = sol.solve_time_s + spent_s      # the cycle's time: all of it
         best.iterations = sol.iterations + spent_it

@@ -22,7 +22,7 @@ from .horizon_solve import HorizonSolver
 from .mode_search import ModeSearch
 from .plan_checks import PlanCheck, PlanChecker
 from .plan_library import PlanLibrary
-from .references import Goal, ReferencePolicy
+from .references import Goal, Pace, ReferencePolicy
 from .warm_start import WarmStart
 
 
@@ -54,6 +54,7 @@ class RecedingHorizonPlanner:
         self.warm_start = WarmStart(problem)
         self.solver.warm_start = self.warm_start
         self.reference_policy = ReferencePolicy(problem)
+        self.pace = Pace(self.settings)   # (58) over the walk (targets.pace_lead)
         self.checker = PlanChecker(problem)
         self.cold = ColdStart(self.solver, self.reference_policy, self.checker,
                               lift_off=lambda *args, **kwargs: self.mode_search.lift_off(*args, **kwargs))
@@ -96,11 +97,12 @@ class RecedingHorizonPlanner:
         """What the next cycle starts from besides its state: the last converged plan, the knots
         since it, and the mode search's record of progress (``walk --save-cycles``)."""
         return {"previous": self.previous, "knots_since": self.knots_since,
-                **{name: getattr(self.mode_search, name) for name in ModeSearch.MEMORY}}
+                **{name: getattr(self.mode_search, name) for name in ModeSearch.MEMORY},
+                **{f"pace_{name}": getattr(self.pace, name) for name in Pace.MEMORY}}
 
     def restore(self, memory: dict) -> None:
         """Start the next cycle from a memory() (``walk --resume``)."""
-        unknown = set(memory) - {"previous", "knots_since", *ModeSearch.MEMORY}
+        unknown = set(memory) - {"previous", "knots_since", *ModeSearch.MEMORY, *(f"pace_{n}" for n in Pace.MEMORY)}
         if unknown:
             raise ValueError(f"a planner memory with unknown fields {sorted(unknown)}")
         self.previous = memory.get("previous", self.previous)
@@ -108,12 +110,16 @@ class RecedingHorizonPlanner:
         for name in ModeSearch.MEMORY:
             if name in memory:
                 setattr(self.mode_search, name, memory[name])
+        for name in Pace.MEMORY:
+            if f"pace_{name}" in memory:
+                setattr(self.pace, name, memory[f"pace_{name}"])
 
     def reset(self) -> None:
         """Forget the warm start: the next plan is a cold start."""
         self.previous = None
         self.knots_since = 0
         self.mode_search.reset()
+        self.pace.reset()
 
     # ------------------------------------------------------------------ one cycle
     def plan(self, chi: np.ndarray, goal: Goal, shift_knots: int | None = None) -> Solution:
@@ -126,8 +132,10 @@ class RecedingHorizonPlanner:
         ``walk.goal_tolerance`` and ``walk.yaw_tolerance``); after those the
         plan is reported failed and the next cycle tries again from the last converged plan.
         """
-        refs = self.reference_policy.references(chi, goal, first=self.previous is None)
         advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
+        com_distance = float(np.linalg.norm(self.problem.X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
+        lead = self.pace.lead(com_distance, 0.0 if self.previous is None else advance * self.problem.dt)
+        refs = self.reference_policy.references(chi, goal, first=self.previous is None, lead=lead)
         if self.previous is not None:
             # a plan used up (a cycle slower than the horizon, in real time) leaves the robot holding its
             # last knot: the solve warm-starts from that knot held rather than cold (600 iterations and

@@ -81,7 +81,7 @@ class ReferencePolicy:
         return max(float(np.linalg.norm(points[:, idx].mean(axis=1) - ([goal.x, goal.y] + Rz @ self.stance[foot])))
                    for foot, idx in self.problem.feet_index.items())
 
-    def references(self, chi: np.ndarray, goal: Goal, first: bool = False) -> References:
+    def references(self, chi: np.ndarray, goal: Goal, first: bool = False, lead: float = 0.0) -> References:
         """The mean-contact-point target a bounded step ahead towards the goal; CoM velocity; yaw.
 
         As the authors did, the target of the contact-point centroid (57) moves towards the
@@ -93,6 +93,7 @@ class ReferencePolicy:
         The ``first`` plan keeps the feet's present yaw, and (58)'s axes along the direction of
         travel, as the shipped first plans were solved: the turn starts with the warm cycles
         (measured: a cold start asked to turn 0.2 rad failed in every attempt of the ladder).
+        `lead` (Pace.lead) puts the horizon-end CoM target that much farther towards the goal.
         """
         tgt = self.settings.targets
         c = self.centroid(chi)
@@ -147,9 +148,44 @@ class ReferencePolicy:
         com = self.problem.X.get_np(chi, "com")[:2]
         to_goal = np.array([goal.x, goal.y]) - com
         d_com = float(np.linalg.norm(to_goal))
-        reach = tgt.com_speed * self.problem.N * self.problem.dt
+        reach = tgt.com_speed * self.problem.N * self.problem.dt + lead
         com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
         return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
                           com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self.frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
+
+
+class Pace:
+    """(58) over the walk: how far the CoM has fallen behind the asked speed |x'*| since the walk's
+    start, towards the goal (targets.pace_lead).
+
+    Each plan asks its last knot's CoM |x'*| T towards the goal (weights.terminal_com), from where
+    the CoM is: a receding horizon that spends its first knots slowly, weight shift before the
+    step, is asked the same again from there, and walks slower than asked. The lag is integrated
+    over the cycles, |x'*| dt less the CoM's approach to the goal, kept within [0, pace_lead], and
+    the horizon-end target is put that much farther: the CoM's mean velocity over the walk is
+    then |x'*| where the feet can keep up, and its velocity at each knot still the report's (58)."""
+
+    MEMORY = ("lag", "last_distance")
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.reset()
+
+    def reset(self) -> None:
+        self.lag = 0.0
+        self.last_distance: float | None = None
+
+    def lead(self, com_distance: float, elapsed: float) -> float:
+        """The lead of this cycle: the CoM `com_distance` from the goal, `elapsed` seconds after the
+        last cycle's state."""
+        tgt = self.settings.targets
+        if tgt.pace_lead <= 0.0:
+            return 0.0
+        speed = tgt.com_speed * min(1.0, com_distance / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
+        if self.last_distance is not None:
+            approach = self.last_distance - com_distance
+            self.lag = min(max(self.lag + speed * elapsed - approach, 0.0), tgt.pace_lead)
+        self.last_distance = com_distance
+        return self.lag
