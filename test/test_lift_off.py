@@ -218,6 +218,9 @@ def test_a_seeds_plan_changes_the_contact_mode_only_if_it_lifts_a_foot_earlier(i
     kept = search.kept(down, at5, "library left", 0.0, 0, [])        # not converged: not kept
     assert kept is down and kept.report.mode_search.kept is None
     assert search.stalled_cycles == ms.stall_cycles - ms.retry_cycles
+    search.round_done = True              # every seed tried once in this stall: a whole stall to the next
+    search.kept(down, at5, "more loaded", 0.0, 0, [])
+    assert search.stalled_cycles == 0
 
 
 def test_a_stall_is_counted_with_both_feet_down_and_is_shorter_once_the_walk_has_stepped(icub_problem):

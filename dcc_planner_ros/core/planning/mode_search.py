@@ -64,6 +64,7 @@ class ModeSearch:
         self.searches = 0                                  # mode searches since the last progress
         self.lift_off_tried = False                        # the lift-off continuation since then
         self.stepped = False                               # a foot seen off the ground at a cycle's start
+        self.round_done = False                            # the last search was its round's last seed
 
     def stall_length(self) -> int:
         """The cycles without progress that make a stall: ``mode_search.stall_cycles`` before the walk's
@@ -126,6 +127,7 @@ class ModeSearch:
         lands are the solver's. The cheapest plan found is kept if it converged, passes the plan
         checks and costs less than the cycle's own plan; else the cycle's plan is."""
         self.stalled_cycles = 0
+        self.round_done = False
         ms = self.settings.mode_search
         if not self.lift_off_tried:     # a stall's first search: the lift-off, if the plan has one
             self.lift_off_tried = True
@@ -141,6 +143,7 @@ class ModeSearch:
         seeds = (["library", "library image"] if library is not None else []) + ["less loaded", "more loaded"]
         seed = seeds[self.searches % len(seeds)]
         self.searches += 1
+        self.round_done = self.searches % len(seeds) == 0
         found = None
         if seed.startswith("library"):
             found = library.nearest_direction(refs, self.references.centroid(chi))
@@ -169,15 +172,19 @@ class ModeSearch:
         """The cheaper of the cycle's plan and a seed's, the seed's only if it converged, passes the
         plan checks and, with ``mode_search.new_mode``, changes the contact mode (new_mode); the
         cycle's time and iterations are both solves'. A search that keeps no plan has the next seed
-        tried after ``mode_search.retry_cycles`` cycles without progress, a kept one after a stall
-        (stall_length) counted from the kept plan's lift-off."""
+        tried after ``mode_search.retry_cycles`` cycles without progress (after a whole stall once each
+        seed has been tried), a kept one after a stall (stall_length) counted from the kept plan's
+        lift-off."""
         ms = self.settings.mode_search
         attempts.append(f"mode search, {seed}: {tried.status}")
         keep = tried.success and tried.cost < sol.cost and self.checker.passes(self.checker.check(tried))
         same_mode = keep and ms.new_mode and not self.new_mode(sol, tried)
         keep = keep and not same_mode
         if not keep:
-            self.stalled_cycles = max(self.stall_length() - ms.retry_cycles, 0)
+            # the next seed soon, until each has been tried once in this stall; then a whole stall
+            # (measured: 0.4 m from the goal of the long turning walk, no seed kept in two rounds,
+            # each cycle a search of 10-57 s)
+            self.stalled_cycles = 0 if self.round_done else max(self.stall_length() - ms.retry_cycles, 0)
         else:
             # a kept plan has the cycles until its own lift-off before the stall counts again (measured:
             # the walk to the left's kept step was searched again 3 cycles later, both feet still down
