@@ -86,8 +86,9 @@ def test_a_walk_suite_measured_in_parts_keeps_the_other_walks_and_names_each_row
     names = [c["name"] for c in after["cases"]]
     assert names[:len(old)] == [c["name"] for c in old] and names[-1] == new["name"]
     assert after["cases"][1]["final_goal_error_m"] == 0.001 and after["cases"][1]["commit"] == "abcdef0123"
-    assert after["cases"][0]["commit"] == raw["scenarios"]["commit"]          # kept, with its own commit
+    first = old[0].get("commit", raw["scenarios"]["commit"])
+    assert after["cases"][0]["commit"] == first                               # kept, with its own commit
     assert after["command"] == "dcc-planner bench --suite scenarios"
     header, rows = rm.tables(path.read_text())["scenarios"]
     column = header.index("commit")
-    assert rows[1][column] == "`abcdef0`" and rows[0][column] == f"`{raw['scenarios']['commit'][:7]}`"
+    assert rows[1][column] == "`abcdef0`" and rows[0][column] == f"`{first[:7]}`"

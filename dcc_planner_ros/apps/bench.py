@@ -256,8 +256,39 @@ def alternating(touchdowns: list[dict]) -> bool:
     return all(a != b for a, b in zip(feet, feet[1:]))
 
 
-def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=None, out_dir=None) -> list[dict]:
-    """Closed-loop walks (``dcc-planner walk``) of the scenarios in every direction, with their figures."""
+def scenario_case(name: str, settings, summary: dict, folder=None) -> dict:
+    """A scenario's row (the results' case) from its walk's summary.json and the settings it walked with."""
+    scenario = SCENARIOS[name]
+    tds = summary["touchdowns"]
+    return {"name": f"scenario: {name}", "robot": scenario.robot, "goal": list(scenario.goal),
+            "complementarity": settings.contact.normal, "planar": settings.contact.planar,
+            "knots": settings.horizon.knots, "dt": settings.horizon.dt,
+            "reached": summary["reached"], "final_goal_error_m": summary["final_goal_error_m"],
+            "final_yaw_error_rad": summary["final_yaw_error_rad"], "touchdowns": len(tds),
+            "alternating": alternating(tds), "failed_solves": summary["failed_solves"],
+            "average_speed_m_s": summary["average_speed_m_s"], "sim_time_s": summary["sim_time_s"],
+            "reached_at_s": summary["reached_at_s"],
+            "middle_third_speed_m_s": summary["middle_third_speed_m_s"],
+            "longest_stance_without_step_s": summary["longest_stance_without_step_s"],
+            "target_com_speed_m_s": summary["target_com_speed_m_s"],
+            "cold_solve_s": None, "warm_cycle_s": {"median": summary["solve_time_s"]["median"],
+                                                       "p95": summary["solve_time_s"]["p95"]},
+            "iterations_median": summary["iterations_median"], "iterations_total": summary["iterations_total"],
+            "real_time_factor": summary["real_time_factor"],
+            "max_complementarity_residual": summary["max_complementarity_residual"],
+            "max_com_consistency_error": summary["max_com_consistency_error"],
+            "max_friction_violation": summary["max_friction_violation"],
+            "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
+            "max_contact_product_N_m": summary["max_contact_product_N_m"],
+            "converged_plans": summary["converged_plans"],
+            "mode_searches": summary["mode_searches"], "mode_searches_kept": summary["mode_searches_kept"],
+            "out": str(folder) if folder else None}
+
+
+def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=None, out_dir=None,
+                   on_case=None) -> list[dict]:
+    """Closed-loop walks (``dcc-planner walk``) of the scenarios in every direction, with their figures;
+    `on_case` is called with each row as its walk ends."""
     from pathlib import Path
 
     from ..core.planning.references import Goal
@@ -274,30 +305,9 @@ def scenario_cases(only: list | None = None, max_cycles: int = 100, progress=Non
         summary, _ = run_walk(settings, Goal(*goal), out=folder,
                               progress=(lambda line: progress(i, len(names), f"{name}: {line}")) if progress else
                               (lambda line: None))
-        tds = summary["touchdowns"]
-        out.append({"name": f"scenario: {name}", "robot": robot, "goal": list(goal),
-                    "complementarity": settings.contact.normal, "planar": settings.contact.planar,
-                    "knots": settings.horizon.knots, "dt": settings.horizon.dt,
-                    "reached": summary["reached"], "final_goal_error_m": summary["final_goal_error_m"],
-                    "final_yaw_error_rad": summary["final_yaw_error_rad"], "touchdowns": len(tds),
-                    "alternating": alternating(tds), "failed_solves": summary["failed_solves"],
-                    "average_speed_m_s": summary["average_speed_m_s"], "sim_time_s": summary["sim_time_s"],
-                    "reached_at_s": summary["reached_at_s"],
-                    "middle_third_speed_m_s": summary["middle_third_speed_m_s"],
-                    "longest_stance_without_step_s": summary["longest_stance_without_step_s"],
-                    "target_com_speed_m_s": summary["target_com_speed_m_s"],
-                    "cold_solve_s": None, "warm_cycle_s": {"median": summary["solve_time_s"]["median"],
-                                                           "p95": summary["solve_time_s"]["p95"]},
-                    "iterations_median": summary["iterations_median"], "iterations_total": summary["iterations_total"],
-                    "real_time_factor": summary["real_time_factor"],
-                    "max_complementarity_residual": summary["max_complementarity_residual"],
-                    "max_com_consistency_error": summary["max_com_consistency_error"],
-                    "max_friction_violation": summary["max_friction_violation"],
-                    "max_loaded_slip_speed_m_s": summary["max_loaded_slip_speed_m_s"],
-                    "max_contact_product_N_m": summary["max_contact_product_N_m"],
-                    "converged_plans": summary["converged_plans"],
-                    "mode_searches": summary["mode_searches"], "mode_searches_kept": summary["mode_searches_kept"],
-                    "out": str(folder) if folder else None})
+        out.append(scenario_case(name, settings, summary, folder))
+        if on_case is not None:
+            on_case(out[-1])
         if progress:
             progress(i + 1, len(names), name)
     return out
@@ -403,8 +413,9 @@ def physics_cases(only: list | None = None, max_cycles: int = 100, progress=None
 
 
 def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int = 5, only: list | None = None,
-              out_dir=None, distances=COLD_START_DISTANCES) -> dict:
-    """All requested suites, one JSON document, with the commit the code was at when they started."""
+              out_dir=None, distances=COLD_START_DISTANCES, on_case=None) -> dict:
+    """All requested suites, one JSON document, with the commit the code was at when they started;
+    `on_case(document so far)` after each scenario walk, so that a long suite stopped keeps its walks."""
     from .results_markdown import commit
     out = {"machine": machine(), "commit": commit(), "cases": []}
     for robot in robots:
@@ -418,7 +429,13 @@ def run_bench(suites: list[str], robots: list[str], progress=None, cycles: int =
     if "cold" in suites:
         out["cases"] += cold_start_cases(robots, only=only, distances=distances, progress=progress)
     if "scenarios" in suites:
-        out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir)
+        done = list(out["cases"])
+
+        def walked(case: dict) -> None:
+            done.append(case)
+            if on_case is not None:
+                on_case({**out, "cases": list(done)})
+        out["cases"] += scenario_cases(only=only, progress=progress, out_dir=out_dir, on_case=walked)
     if "physics" in suites:
         out["cases"] += physics_cases(only=only, progress=progress, out_dir=out_dir)
     return out

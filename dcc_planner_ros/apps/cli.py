@@ -164,23 +164,30 @@ def cmd_walk(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import format_table, run_bench
+    from .bench import PHYSICS, SCENARIOS, format_table, run_bench
     from .progress import Progress
+    from .results_markdown import write
+
+    order = [f"scenario: {n}" for n in SCENARIOS] + [f"physics: {n}" for n in PHYSICS]
+
+    def save(result: dict, merge: bool = False) -> list[str]:
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps(result, indent=2))
+        return write(Path(args.markdown), result, args.argv, order, merge=merge) if args.markdown else []
 
     bar = Progress("bench")
+    # each scenario walk is saved as it ends (its row merged into the results file): a suite of walks
+    # takes hours, and one stopped keeps the walks it finished
     result = run_bench(args.suite, args.robot, progress=bar, cycles=args.cycles, only=args.case,
-                       out_dir=args.out, **({"distances": args.distance} if args.distance else {}))
+                       out_dir=args.out, on_case=lambda partial: save(partial, merge=True),
+                       **({"distances": args.distance} if args.distance else {}))
     bar.close()
     print(format_table(result))
+    suites = save(result)
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2))
         print(f"wrote {args.json}")
     if args.markdown:
-        from .bench import PHYSICS, SCENARIOS
-        from .results_markdown import write
-        order = [f"scenario: {n}" for n in SCENARIOS] + [f"physics: {n}" for n in PHYSICS]
-        suites = write(Path(args.markdown), result, args.argv, order)
         print(f"wrote the {', '.join(suites)} section(s) of {args.markdown}")
     return 0
 

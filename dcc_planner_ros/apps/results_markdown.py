@@ -245,10 +245,11 @@ def tables(text: str) -> dict[str, tuple[list[str], list[list[str]]]]:
     return out
 
 
-def write(path: Path, result: dict, argv: list[str], order: list[str] | None = None) -> list[str]:
+def write(path: Path, result: dict, argv: list[str], order: list[str] | None = None, merge: bool = False) -> list[str]:
     """Replace the sections of the suites in `result` in the file at `path`, and their cases in the
     JSON file beside it (``results.json``: what each table was made from); returns the suites written.
-    A walk suite run in part (MERGED) keeps its other rows, in `order` (case names) where given."""
+    A walk suite run in part (MERGED: `--case` in argv, or `merge`, a run's walks so far) keeps its
+    other rows, in `order` (case names) where given."""
     path = Path(path)
     raw_path = path.with_suffix(".json")
     raw = json.loads(raw_path.read_text()) if raw_path.exists() else {}
@@ -258,7 +259,7 @@ def write(path: Path, result: dict, argv: list[str], order: list[str] | None = N
     at = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     revision = result.get("commit") or commit()
     for suite, cases in by_suite.items():
-        if suite in MERGED and "--case" in argv and suite in raw:
+        if suite in MERGED and (merge or "--case" in argv) and suite in raw:
             raw[suite] = merged(raw[suite], cases, _command_for(_without_cases(argv), suite), revision, at,
                                 result["machine"], order)
             continue
