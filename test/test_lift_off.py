@@ -245,6 +245,12 @@ def test_a_stall_is_counted_with_both_feet_down_and_is_shorter_once_the_walk_has
         search.stalled(up, goal)
         counts.append(search.stalled_cycles)
     assert counts == [0, 0, 0] and search.stepped
+    # a foot held up longer than a stall is hovering: the count runs again
+    for _ in range(ms.stall_cycles):
+        search.stalled(up, goal)
+    up_cycles = 3 + ms.stall_cycles
+    assert search.stalled_cycles == up_cycles - ms.stall_cycles
+    search.stalled_cycles = 0
     assert [search.stalled(chi, goal) for _ in range(ms.stepping_stall_cycles)][-1]
 
 

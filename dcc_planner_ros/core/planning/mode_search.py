@@ -44,7 +44,7 @@ class ModeSearch:
     """Counts the cycles without progress and searches from the seeds; `library` returns the plan
     library (or None)."""
 
-    MEMORY = ("best", "stalled_cycles", "searches", "lift_off_tried", "stepped")
+    MEMORY = ("best", "stalled_cycles", "searches", "lift_off_tried", "stepped", "airborne")
     """What a cycle carries to the next (the walk's record of progress)."""
 
     def __init__(self, solver: HorizonSolver, checker: PlanChecker, references: ReferencePolicy, library):
@@ -65,6 +65,7 @@ class ModeSearch:
         self.lift_off_tried = False                        # the lift-off continuation since then
         self.stepped = False                               # a foot seen off the ground at a cycle's start
         self.round_done = False                            # the last search was its round's last seed
+        self.airborne = 0                                  # cycles in a row with a foot in the air
 
     def stall_length(self) -> int:
         """The cycles without progress that make a stall: ``mode_search.stall_cycles`` before the walk's
@@ -82,6 +83,7 @@ class ModeSearch:
         ms, X = self.settings.mode_search, self.problem.X
         swinging = bool(lift_off_knots(self.problem.points(chi)[2][None, :], self.problem.feet_index))
         self.stepped = self.stepped or swinging
+        self.airborne = self.airborne + 1 if swinging else 0
         d, yaw = self.references.goal_errors(chi, goal)
         # the feet's centroid moves only when a foot steps, so the CoM counts too: a walk between two
         # steps is not stalled (the base's heading does not: a standing iCub's pelvis twists 0.3 rad
@@ -92,9 +94,10 @@ class ModeSearch:
         if self.best is None or np.any(errors < self.best - thresholds):
             self.best = errors if self.best is None else np.minimum(errors, self.best)
             self.stalled_cycles, self.searches, self.lift_off_tried = 0, 0, False
-        elif not swinging:
+        elif not swinging or self.airborne > ms.stall_cycles:
             # a foot in the air is a step under way, not a stall (measured: with the count running, the
-            # walk to the left searched four times while its kept step swung, none of them kept)
+            # walk to the left searched four times while its kept step swung, none of them kept); a
+            # foot held up longer than a stall, hovering, is one (a swing takes 0.6-1 s)
             self.stalled_cycles += 1
         return (ms.enabled and self.problem.foot_twist and not within_tolerance(self.settings.walk, d, yaw)
                 and self.stalled_cycles >= self.stall_length())
