@@ -77,7 +77,7 @@ class ModeSearch:
 
     def stalled(self, chi: np.ndarray, goal: Goal) -> bool:
         """Whether the walk has not come nearer its goal for stall_length() cycles with both feet on the
-        ground, the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM
+        ground (or one held up longer than a stall), the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM
         closer by ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have
         been. After a search the count starts again."""
         ms, X = self.settings.mode_search, self.problem.X
