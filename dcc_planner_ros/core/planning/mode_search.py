@@ -80,7 +80,7 @@ class ModeSearch:
         ground (or one held up longer than a stall), the goal not reached; each call is one cycle. Nearer: the feet's centroid or the CoM
         closer by ``mode_search.progress``, or the feet's heading by ``progress_yaw``, than they have
         been. After a search the count starts again."""
-        ms, X = self.settings.mode_search, self.problem.X
+        ms = self.settings.mode_search
         swinging = bool(lift_off_knots(self.problem.points(chi)[2][None, :], self.problem.feet_index))
         self.stepped = self.stepped or swinging
         self.airborne = self.airborne + 1 if swinging else 0
@@ -88,7 +88,7 @@ class ModeSearch:
         # the feet's centroid moves only when a foot steps, so the CoM counts too: a walk between two
         # steps is not stalled (the base's heading does not: a standing iCub's pelvis twists 0.3 rad
         # in 6 s, measured)
-        d_com = float(np.linalg.norm(X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
+        d_com = self.references.com_distance(chi, goal)
         errors = np.array([d, d_com, yaw])
         thresholds = np.array([ms.progress, ms.progress, ms.progress_yaw])
         if self.best is None or np.any(errors < self.best - thresholds):

@@ -133,8 +133,8 @@ class RecedingHorizonPlanner:
         plan is reported failed and the next cycle tries again from the last converged plan.
         """
         advance = self.settings.walk.advance_knots if shift_knots is None else shift_knots
-        com_distance = float(np.linalg.norm(self.problem.X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
-        lead = self.pace.lead(com_distance, 0.0 if self.previous is None else advance * self.problem.dt)
+        lead = self.pace.lead(self.reference_policy.com_distance(chi, goal),
+                              0.0 if self.previous is None else advance * self.problem.dt)
         refs = self.reference_policy.references(chi, goal, first=self.previous is None, lead=lead)
         if self.previous is not None:
             # a plan used up (a cycle slower than the horizon, in real time) leaves the robot holding its

@@ -34,6 +34,14 @@ def wrap_angle(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
 
 
+def desired_speed(targets, distance: float) -> float:
+    """|x'*| of (58) at `distance` from the goal: targets.com_speed, falling linearly to zero within
+    targets.slow_down_distance."""
+    if targets.slow_down_distance <= 0:
+        return 0.0
+    return targets.com_speed * min(1.0, distance / targets.slow_down_distance)
+
+
 def yaw_of(R: np.ndarray) -> float:
     """Heading of a rotation's x axis seen from above."""
     return math.atan2(R[1, 0], R[0, 0])
@@ -69,6 +77,10 @@ class ReferencePolicy:
         """Mean of all contact points (x, y)."""
         return self.problem.points(chi)[:2].mean(axis=1)
 
+    def com_distance(self, chi: np.ndarray, goal: Goal) -> float:
+        """The CoM's planar distance to the goal."""
+        return float(np.linalg.norm(self.problem.X.get_np(chi, "com")[:2] - [goal.x, goal.y]))
+
     def goal_errors(self, chi: np.ndarray, goal: Goal) -> tuple[float, float]:
         """(distance of the mean contact point to the goal, |feet yaw - goal yaw|)."""
         d = float(np.linalg.norm(self.centroid(chi) - [goal.x, goal.y]))
@@ -101,7 +113,7 @@ class ReferencePolicy:
         dist = float(np.linalg.norm(d))
         direction = d / dist if dist > 1e-9 else np.zeros(2)
         target = c + direction * min(tgt.target_step, dist)
-        speed = tgt.com_speed * min(1.0, dist / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
+        speed = desired_speed(tgt, dist)
         # the yaw targets move towards the goal yaw progressively too: asked at once, a 0.5 rad
         # turn (chest frame (62) and feet (61)) made every warm solve fail (Error_In_Step_Computation)
         def towards_goal(heading: float) -> float:
@@ -183,7 +195,7 @@ class Pace:
         tgt = self.settings.targets
         if tgt.pace_lead <= 0.0:
             return 0.0
-        speed = tgt.com_speed * min(1.0, com_distance / tgt.slow_down_distance) if tgt.slow_down_distance > 0 else 0.0
+        speed = desired_speed(tgt, com_distance)
         if self.last_distance is not None:
             approach = self.last_distance - com_distance
             self.lag = min(max(self.lag + speed * elapsed - approach, 0.0), tgt.pace_lead)
