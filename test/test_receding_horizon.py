@@ -266,6 +266,34 @@ def test_walk_writes_summary_and_figure(problem, icub_settings, tmp_path):
         state_from_walk_log(problem, log, 2)
 
 
+def test_a_walk_stopped_with_ctrl_c_keeps_the_cycles_it_walked(problem, icub_settings, tmp_path):
+    """Ctrl-C in the third cycle: the two cycles before it are summarised, plotted and logged (a
+    real MCAP file, read back by rosbags), the one under way is dropped."""
+    from rosbags.highlevel import AnyReader
+    settings = icub_settings.replace(**{"walk.max_cycles": 5, "solver.max_iterations": 1, "solver.plan_library": ""})
+    problem = DCCProblem(problem.robot, settings, problem.sym)
+    lines = []
+
+    def progress(line):
+        lines.append(line)
+        if len(lines) == 3:
+            raise KeyboardInterrupt
+
+    summary, rec = run_walk(settings, Goal(1.0, 0.0, 0.0), out=tmp_path, progress=progress, problem=problem)
+    doc = json.loads((tmp_path / "summary.json").read_text())
+    assert doc["interrupted"] and not doc["reached"]
+    assert doc["cycles"] == 2 and doc["sim_time_s"] == pytest.approx(0.4)
+    assert len(rec.states) == len(rec.t) == 3 and len(rec.distance) == len(rec.iterations) == 2
+    assert "interrupted after 2 cycles (0.4 s)" in lines[-1]
+    assert (tmp_path / "walk.png").stat().st_size > 20_000
+    with AnyReader([tmp_path / "walk.mcap"]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts["joint_states"] == counts["dcc_planner/joint_trajectory"] == 3     # logged before the Ctrl-C
+    # the weight is carried in every state kept
+    for chi in rec.states:
+        assert problem.X.get_np(chi, "f")[2].sum() == pytest.approx(problem.robot.mass * 9.81, rel=1e-3)
+
+
 def test_an_unreadable_walk_log_is_named(problem, tmp_path):
     """A file that is no MCAP (a killed writer's, before recover) is a WalkLogError naming the file."""
     bad = tmp_path / "cut.mcap"

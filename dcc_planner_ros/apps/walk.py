@@ -99,6 +99,17 @@ class WalkRecord:
     success: list = field(default_factory=list)            # whether each cycle's solve converged
     attempts: list = field(default_factory=list)           # each cycle's solves, in order (receding_horizon)
     mode_searches: list = field(default_factory=list)      # (cycle, what it found) of each mode search
+    cycle_start: dict = field(default_factory=dict, repr=False)   # each list's length as the cycle began
+
+    def begin_cycle(self) -> None:
+        """Note where this cycle's entries begin, so that an interrupted cycle can be dropped."""
+        self.cycle_start = {name: len(getattr(self, name)) for name in self.__dataclass_fields__
+                            if name != "cycle_start"}
+
+    def drop_unfinished_cycle(self) -> None:
+        """Forget what the cycle under way when the walk was stopped had recorded (Ctrl-C)."""
+        for name, n in self.cycle_start.items():
+            del getattr(self, name)[n:]
 
 
 def plan_check_maxima(checks: list) -> dict:
@@ -271,12 +282,26 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     t0_ns = 1_000_000_000       # the log's time starts at 1 s
     if walk_log is not None:
         walk_log.goal(goal, t0_ns)
-    if real_time:
-        chi, t, timing = _real_time_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
-                                           t0_ns, clock)
-    else:
-        chi, t, timing = _lockstep_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
-                                          t0_ns, save_cycles)
+    timing = RealTimeRecord() if real_time else None
+    interrupted = False
+    try:
+        if real_time:
+            chi, t = _real_time_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
+                                       t0_ns, timing, clock)
+        else:
+            chi, t = _lockstep_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
+                                      t0_ns, save_cycles)
+    except KeyboardInterrupt:
+        # stopped (Ctrl-C): the cycles walked so far are summarised, plotted and logged as any walk's,
+        # the cycle under way dropped
+        rec.drop_unfinished_cycle()
+        if not rec.solve_time_s:
+            if walk_log is not None:
+                walk_log.close()
+            raise
+        interrupted = True
+        chi, t = rec.states[-1], rec.t[-1]
+        progress(f"interrupted after {len(rec.solve_time_s)} cycles ({t:.1f} s): writing what was walked")
     reached = monitor.reached
     dist, yaw_err = planner.goal_errors(chi, goal)
     times = np.array(rec.solve_time_s)
@@ -284,7 +309,7 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
     summary = {
         "robot": settings.robot.name, "complementarity": settings.contact.normal,
         "planar": settings.contact.planar,
-        "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw}, "reached": reached,
+        "goal": {"x": goal.x, "y": goal.y, "yaw": goal.yaw}, "reached": reached, "interrupted": interrupted,
         "final_goal_error_m": dist, "final_yaw_error_rad": yaw_err, "sim_time_s": t,
         "cycles": len(rec.solve_time_s), "advance_s": advance * problem.dt,
         "solve_time_s": {"median": float(np.median(times)), "p95": float(np.percentile(times, 95)),
@@ -381,6 +406,7 @@ def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, 
     robot = WalkRobot(problem, chi)
     advance = settings.walk.advance_knots
     for cycle in range(first_cycle, settings.walk.max_cycles):
+        rec.begin_cycle()
         if save_cycles is not None:
             save_cycle(save_cycles, cycle, t, chi, goal, core, monitor)
         # the receding-horizon loop of the node (planning_core): the plan the robot follows from now,
@@ -401,7 +427,7 @@ def _lockstep_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, 
         progress(_cycle_line(cycle, t, result, result.solution.solve_time_s, dist, yaw_err, rec))
         if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
             break
-    return chi, t, None
+    return chi, t
 
 
 def _walk_ends(core: PlanningCore, monitor: GoalMonitor, chi: np.ndarray, dist: float, yaw_err: float,
@@ -423,17 +449,18 @@ def executed_state(problem: DCCProblem, robot: PlanFollower) -> np.ndarray:
 
 
 def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float, first_cycle: int, rec: WalkRecord,
-                      monitor: GoalMonitor, progress, walk_log, t0_ns: int, clock=time.perf_counter):
+                      monitor: GoalMonitor, progress, walk_log, t0_ns: int, timing: RealTimeRecord,
+                      clock=time.perf_counter):
     """The walk whose robot does not wait (core.real_time): each cycle plans from the robot's state
     estimated as the node estimates it (PlanningCore.cycle); while it solves, the robot follows the
-    plan it has; the new plan is taken up at its knot of then. (The last executed state, its time,
-    the RealTimeRecord.)"""
+    plan it has; the new plan is taken up at its knot of then. Its timing goes to `timing`. (The
+    last executed state, its time.)"""
     problem, planner, settings = core.problem, core.planner, core.settings
     ns = settings.node
     X = problem.X
     robot = PlanFollower(X.get_np(chi, "p_B"), X.get_np(chi, "rho"), X.get_np(chi, "s"), problem.dt)
-    timing = RealTimeRecord()
     for cycle in range(first_cycle, settings.walk.max_cycles):
+        rec.begin_cycle()
         stamp_ns = t0_ns + int(round(t * 1e9))
         joints, base = robot.samples(stamp_ns, ns.world_frame, ns.base_frame)
         began = clock()
@@ -467,7 +494,7 @@ def _real_time_cycles(core: PlanningCore, goal: Goal, chi: np.ndarray, t: float,
                              f"  plan taken up {knots * problem.dt:.1f} s old"))
         if _walk_ends(core, monitor, chi, dist, yaw_err, progress):
             break
-    return chi, t, timing
+    return chi, t
 
 
 def save_cycle(folder: Path, cycle: int, t: float, chi: np.ndarray, goal: Goal, core: PlanningCore,
