@@ -6,6 +6,7 @@ numpy and Pinocchio, and each cost's gradient and each constraint group's Jacobi
 import numpy as np
 import pytest
 
+from dcc_planner_ros.core.model.robot_model import STANDARD_GRAVITY
 from dcc_planner_ros.core.problem.layout import N_REFERENCE, References
 
 from dcc_planner_ros.core.planning.horizon_solve import HorizonSolver
@@ -38,7 +39,8 @@ def point(problem, icub):
     chi1[P.X.slices["rho"]] /= np.linalg.norm(P.X.get_np(chi1, "rho"))
     R = icub.frame_placement(icub.standing_configuration(), icub.settings.orientation_frame).rotation
     refs = References(centroid_target=np.array([0.4, -0.1]), foot_yaw=0.3, com_velocity=np.array([0.2, 0.05, 0.0]),
-                      travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]), finish=0.4)
+                      travel_yaw=0.2, frame_rotation=R, settle=0.5, com_target=np.array([0.3, 0.1]), finish=0.4,
+                      capture_velocity=np.array([0.15, 0.04]))
     kw = P.knot_weights[-1].copy()
     kw[3:5] = (2e4, 3e4)    # the terminal CoM target's and support's weights (parameters; 0 in the config)
     return chi, u, chi1, refs.vector(), kw
@@ -79,6 +81,13 @@ def test_costs_are_the_reports_formulas(problem, point, icub):
         "terminal_com": 0.5 * 2e4 * 0.4 * np.sum((X.get_np(chi1, "com")[:2] - [0.3, 0.1]) ** 2),
         "terminal_support": 0.5 * 3e4 * 0.4 * np.sum((X.get_np(chi1, "com")[:2] - centroid[:2]) ** 2),
     }
+    # the capture point x + x'/omega at v/omega ahead of the centre of pressure, at the last knot
+    com1, h1, f1 = (X.get_np(chi1, k) for k in ("com", "h", "f"))
+    pts = points1 if P.kinematic_points else X.get_np(chi1, "p")
+    omega = np.sqrt(STANDARD_GRAVITY / com1[2])
+    cop = pts[:2] @ f1[2] / f1[2].sum()
+    xi = com1[:2] + h1[:2] / (m * omega) - np.array([0.15, 0.04]) / omega - cop
+    expected["capture"] = 0.5 * kw[1] * np.sum(xi ** 2)
     # (58): the CoM velocity error in the travel axes (along, across, vertical), weighted per axis
     c, s = np.cos(0.2), np.sin(0.2)
     err = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]) @ (X.get_np(chi1, "h")[:3] - m * np.array([0.2, 0.05, 0.0]))

@@ -162,8 +162,9 @@ class ReferencePolicy:
         d_com = float(np.linalg.norm(to_goal))
         reach = tgt.com_speed * self.problem.N * self.problem.dt + lead
         com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
+        com_velocity = np.array([speed * direction[0], speed * direction[1], 0.0])   # (58)
         return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
-                          com_velocity=np.array([speed * direction[0], speed * direction[1], 0.0]),
+                          com_velocity=com_velocity, capture_velocity=tgt.capture_lead * com_velocity[:2],
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self.frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
 

@@ -81,13 +81,15 @@ def foot_swing_residual(heights, u_foot, feet_index: dict, swing_height: float):
                         for j, idx in enumerate(feet_index.values())])
 
 
-def capture_point_residual(com, h, points, f, mass: float):
-    """The instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), at the centre of pressure
-    (not in the report, which leaves the horizon's end open: a terminal cost, so that no plan ends
-    falling)."""
+def capture_point_residual(com, h, points, f, mass: float, lead_velocity):
+    """The instantaneous capture point x + x'/omega, omega = sqrt(g / x_z), at lead_velocity / omega
+    ahead of the centre of pressure (not in the report, which leaves the horizon's end open: a
+    terminal cost, so that no plan ends falling). With lead_velocity = 0 the plan ends where the
+    robot could stop; with (58)'s x'* it ends as a walk at x'* goes on, the capture point as far
+    ahead of the centre of pressure as that walk's (x' = omega (xi - p) of the linear pendulum)."""
     omega0 = ca.sqrt(STANDARD_GRAVITY / ca.fmax(com[2], 0.05))
     cop = ca.mtimes(points[0:2, :], f[2, :].T) / ca.fmax(ca.sum2(f[2, :]), 1.0)
-    return com[0:2] + h[0:2] / (mass * omega0) - cop
+    return com[0:2] + (h[0:2] / mass - lead_velocity) / omega0 - cop
 
 
 def support_residual(settle, com_end, centroid_end):

@@ -62,6 +62,7 @@ REFERENCE.add("slide_load", 1)
 REFERENCE.add("com_target", 2)
 REFERENCE.add("finish", 1)
 REFERENCE.add("foot_yaw_right", 2)         # (cos, sin); foot_yaw is then the left foot's
+REFERENCE.add("capture_velocity", 2)
 N_REFERENCE = REFERENCE.size
 
 TRACKED_REFERENCES = ("centroid_target", "foot_yaw", "com_velocity", "travel_yaw", "frame_rotation", "settle")
@@ -90,6 +91,9 @@ class References:
     finish: float = 1.0              # scale (0..1) of the horizon-end costs (terminal_com,
                                      # terminal_support), faded in as the goal nears (1 = as configured)
     foot_yaw_right: float | None = None   # the right foot's gamma* where it differs (targets.foot_yaw_from)
+    capture_velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))   # the velocity whose
+                                     # x'/omega the capture point leads the centre of pressure by at the
+                                     # last knot (weights.terminal_capture; targets.capture_lead) [m/s]
 
     def yaws(self) -> tuple[float, float]:
         """The left and right feet's gamma* of eq. (61)."""
@@ -104,7 +108,8 @@ class References:
                   "travel_yaw": [np.cos(self.travel_yaw), np.sin(self.travel_yaw)],
                   "frame_rotation": self.frame_rotation, "settle": self.settle, "relaxation": self.relaxation,
                   "slide": self.slide, "slide_load": self.slide_load, "com_target": np.asarray(self.com_target)[:2],
-                  "finish": self.finish, "foot_yaw_right": [np.cos(self.yaws()[1]), np.sin(self.yaws()[1])]}
+                  "finish": self.finish, "foot_yaw_right": [np.cos(self.yaws()[1]), np.sin(self.yaws()[1])],
+                  "capture_velocity": np.asarray(self.capture_velocity)[:2]}
         for name, value in values.items():
             REFERENCE.set_np(v, name, value)
         return v

@@ -192,7 +192,8 @@ class DCCProblem:
         lateral = lateral - (lim.min_feet_distance - lim.min_feet_distance_turned) * turn_share
         height_diff = p_left[2] - p_right[2]                                               # (54)
         # capturability at the last knot (a terminal cost, costs.capture_point_residual)
-        capture = costs.capture_point_residual(com, h, p, f, m)
+        lead_velocity = ca.SX.sym("lead_velocity", 2)
+        capture = costs.capture_point_residual(com, h, p, f, m, lead_velocity)
         # (52) h(p_i) >= 0: a bound on a point state, a row on kinematic points
         heights = [p[2, :].T] if self.kinematic_points else []
         ineq_knot = ca.vertcat(cone, lateral, height_diff, com[2], h[3:6], *heights)      # (49),(52)-(56)
@@ -203,7 +204,7 @@ class DCCProblem:
             ("com_height", 1, lim.min_com_height, np.inf, "(55)"),
             ("angular_momentum", 3, -lim.max_angular_momentum, lim.max_angular_momentum, "(56)"),
         ] + ([("point_heights", self.nc, 0.0, np.inf, "(52)")] if self.kinematic_points else [])
-        self.capture_point = ca.Function("capture_point_error", [x], [capture])
+        self.capture_point = ca.Function("capture_point_error", [x, lead_velocity], [capture])
 
         # ---- constraints on an interval: momentum (46), normal and planar complementarity
         omega_B = 2 * quat_rate_map(rho) @ u_rho                                           # (36)
@@ -315,7 +316,7 @@ class DCCProblem:
                                                                 R.get(ref, "foot_yaw_right"))),
             "point_velocity": (wts.point_velocity, r_up),                                  # (67)
             "force_rate": (wts.force_rate, ca.vec(u_f)),                                   # (68), u_f* = 0
-            "capture": (w_terminal, self.capture_point(fn)),
+            "capture": (w_terminal, self.capture_point(fn, R.get(ref, "capture_velocity"))),
             "support": (wts.support_centre, costs.support_residual(R.get(ref, "settle"), X.get(fn, "com"),
                                                                    centroid)),
             "terminal_com": (w_terminal_com, ca.sqrt(R.get(ref, "finish")) * (X.get(fn, "com")[0:2]
