@@ -5,7 +5,8 @@
 # "Walking in every direction: the default"): the planar gate over the interval, 0.13 m between the
 # feet, the horizon-end CoM terms within 1 m, the settle costs waiting for the stance, each foot's
 # heading a step past the other's, (58)'s axes along the heading, a 60 s cycle budget, 400 tail
-# iterations, and the mode search's shipped-plan seeds and late lift-off.
+# iterations, and the mode search's shipped-plan seeds and late lift-off. Each plan ends walking on:
+# its last knot's capture point x'*/omega ahead of the centre of pressure (targets.capture_lead).
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.

@@ -150,7 +150,7 @@
       # the CoM's mean velocity over the walk at |x'*| (eq. 58 over the walk): the horizon-end CoM target (weights.terminal_com) is put ahead by the distance the CoM has fallen behind |x'*| t since the walk's start, at most this (0: not used) [m]
       pace_lead: 0.0
       # the capture point at the last knot (weights.terminal_capture) this share of x'*/omega ahead of the centre of pressure: the plan ends walking on at (58)'s velocity (1), or at rest (0)
-      capture_lead: 1.0
+      capture_lead: 0.0
       # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)
       com_velocity_axes: travel
     solver:
