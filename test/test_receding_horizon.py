@@ -107,6 +107,19 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     assert shared.foot_yaw_right is None and shared.yaws() == pytest.approx((mean_yaw, mean_yaw), abs=1e-9)
 
 
+@pytest.mark.parametrize("goal", [(2.0, 0.0, 0.0), (0.0, 2.0, 0.0), (-1.0, -1.0, 0.0)])
+def test_the_capture_point_leads_by_the_asked_velocity_in_its_com_velocity_axes(problem, goal):
+    """The last knot's capture point leads the CoP by x'*/omega along the heading (the standing feet's,
+    yaw 0), and by (58)'s share across it (W_v 0.1 against 10): a walk ahead ends walking on, one to
+    the side nearly at rest."""
+    planner = RecedingHorizonPlanner(problem)
+    chi = standing_state(problem)
+    refs = planner.references(chi, Goal(*goal))
+    assert problem.settings.targets.capture_lead == 1.0 and refs.travel_yaw == pytest.approx(0.0, abs=1e-9)
+    assert np.linalg.norm(refs.com_velocity) == pytest.approx(problem.settings.targets.com_speed)
+    np.testing.assert_allclose(refs.capture_velocity, [1.0, 0.01] * refs.com_velocity[:2], atol=1e-9)
+
+
 def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):
     """ground_contact and support_centre (the reference 'settle') fade in within settle_distance of
     the goal and within settle_yaw of its yaw, both: a turn in place, at its goal's position from

@@ -164,9 +164,23 @@ class ReferencePolicy:
         com_target = com + (to_goal * min(1.0, reach / d_com) if d_com > 1e-9 else 0.0)
         com_velocity = np.array([speed * direction[0], speed * direction[1], 0.0])   # (58)
         return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
-                          com_velocity=com_velocity, capture_velocity=tgt.capture_lead * com_velocity[:2],
+                          com_velocity=com_velocity,
+                          capture_velocity=self.capture_velocity(com_velocity, travel_yaw),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self.frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
+
+
+    def capture_velocity(self, com_velocity: np.ndarray, travel_yaw: float) -> np.ndarray:
+        """The velocity whose x'/omega the last knot's capture point leads the centre of pressure by:
+        ``targets.capture_lead`` times x'* in (58)'s axes, each component scaled by its W_v over the
+        largest (along the heading 1, across it 0.01 on iCub), so that the horizon's end asks no more of
+        a direction than (58) does at every knot. Measured: with x'* whole, the walk to the side (0.3
+        m) took 16.0 s against 7.6, its last step twice."""
+        c, s = math.cos(travel_yaw), math.sin(travel_yaw)
+        R = np.array([[c, -s], [s, c]])
+        axes = np.asarray(self.settings.weights.com_velocity_axes[:2], dtype=float)
+        share = axes / max(float(np.max(axes)), 1e-12)
+        return self.settings.targets.capture_lead * (R @ (share * (R.T @ np.asarray(com_velocity)[:2])))
 
 
 class Pace:
