@@ -116,6 +116,8 @@ def test_the_capture_point_leads_by_the_asked_velocity_in_its_com_velocity_axes(
     chi = standing_state(problem)
     refs = planner.references(chi, Goal(*goal))
     assert problem.settings.targets.capture_lead == 1.0 and refs.travel_yaw == pytest.approx(0.0, abs=1e-9)
+    first = planner.references(chi, Goal(*goal), first=True)      # (58) along the travel, the lead not
+    np.testing.assert_allclose(first.capture_velocity, refs.capture_velocity, atol=1e-12)
     assert np.linalg.norm(refs.com_velocity) == pytest.approx(problem.settings.targets.com_speed)
     np.testing.assert_allclose(refs.capture_velocity, [1.0, 0.01] * refs.com_velocity[:2], atol=1e-9)
 

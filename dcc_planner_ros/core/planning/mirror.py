@@ -159,4 +159,5 @@ class Mirror:
             com_velocity=M @ np.asarray(refs.com_velocity), travel_yaw=-refs.travel_yaw,
             frame_rotation=M @ np.asarray(refs.frame_rotation) @ self.frame_reflection,
             slide=tuple(reversed(refs.slide)),
-            com_target=M[:2, :2] @ np.asarray(refs.com_target[:2]))
+            com_target=M[:2, :2] @ np.asarray(refs.com_target[:2]),
+            capture_velocity=M[:2, :2] @ np.asarray(refs.capture_velocity[:2]))

@@ -165,18 +165,20 @@ class ReferencePolicy:
         com_velocity = np.array([speed * direction[0], speed * direction[1], 0.0])   # (58)
         return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
                           com_velocity=com_velocity,
-                          capture_velocity=self.capture_velocity(com_velocity, travel_yaw),
+                          capture_velocity=self.capture_velocity(com_velocity, yaw),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self.frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
 
 
-    def capture_velocity(self, com_velocity: np.ndarray, travel_yaw: float) -> np.ndarray:
+    def capture_velocity(self, com_velocity: np.ndarray, heading: float) -> np.ndarray:
         """The velocity whose x'/omega the last knot's capture point leads the centre of pressure by:
-        ``targets.capture_lead`` times x'* in (58)'s axes, each component scaled by its W_v over the
-        largest (along the heading 1, across it 0.01 on iCub), so that the horizon's end asks no more of
-        a direction than (58) does at every knot. Measured: with x'* whole, the walk to the side (0.3
-        m) took 16.0 s against 7.6, its last step twice."""
-        c, s = math.cos(travel_yaw), math.sin(travel_yaw)
+        ``targets.capture_lead`` times x'* in the axes of the feet's `heading`, each component scaled
+        by (58)'s W_v over the largest (along the heading 1, across it 0.01 on iCub), so that the
+        horizon's end asks little of a walk to the side, as (58) does at every knot. In the heading's
+        axes in the first plan too, whose (58) is along the travel: measured, with x'* whole the walk
+        to the side (0.3 m) took 16.0 s against 7.6, its last step twice, and with the lead in the
+        first plan's axes 14.6 s."""
+        c, s = math.cos(heading), math.sin(heading)
         R = np.array([[c, -s], [s, c]])
         axes = np.asarray(self.settings.weights.com_velocity_axes[:2], dtype=float)
         share = axes / max(float(np.max(axes)), 1e-12)
