@@ -5,8 +5,7 @@
 # "Walking in every direction: the default"): the planar gate over the interval, 0.13 m between the
 # feet, the horizon-end CoM terms within 1 m, the settle costs waiting for the stance, each foot's
 # heading a step past the other's, (58)'s axes along the heading, a 60 s cycle budget, 400 tail
-# iterations, and the mode search's shipped-plan seeds and late lift-off. Each plan ends walking on:
-# its last knot's capture point x'*/omega ahead of the centre of pressure (targets.capture_lead).
+# iterations, and the mode search's shipped-plan seeds and late lift-off.
 # ROS 2 params file: ros2 run dcc_planner_ros planner_node --ros-args --params-file config/icub.yaml
 # The command line reads the same file: dcc-planner walk --params config/icub.yaml ...
 # Units are SI; each parameter's meaning is in the comment above it.
@@ -153,7 +152,7 @@
       # the CoM's mean velocity over the walk at |x'*| (eq. 58 over the walk): the horizon-end CoM target (weights.terminal_com) is put ahead by the distance the CoM has fallen behind |x'*| t since the walk's start, at most this (0: not used) [m]
       pace_lead: 0.0
       # the capture point at the last knot (weights.terminal_capture) this share of x'*/omega ahead of the centre of pressure: the plan ends walking on at (58)'s velocity (1), or at rest (0)
-      capture_lead: 1.0
+      capture_lead: 0.0
       # W_v's axes (eq. 58): along and across the direction to the goal (travel) or the feet's yaw target (heading) (travel | heading)
       com_velocity_axes: heading
     solver:

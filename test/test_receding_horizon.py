@@ -107,19 +107,26 @@ def test_with_foot_yaw_from_other_each_foots_heading_target_is_a_step_ahead_of_t
     assert shared.foot_yaw_right is None and shared.yaws() == pytest.approx((mean_yaw, mean_yaw), abs=1e-9)
 
 
-@pytest.mark.parametrize("goal", [(2.0, 0.0, 0.0), (0.0, 2.0, 0.0), (-1.0, -1.0, 0.0)])
-def test_the_capture_point_leads_by_the_asked_velocity_in_its_com_velocity_axes(problem, goal):
-    """The last knot's capture point leads the CoP by x'*/omega along the heading (the standing feet's,
-    yaw 0), and by (58)'s share across it (W_v 0.1 against 10): a walk ahead ends walking on, one to
-    the side nearly at rest."""
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.5])
+def test_the_capture_point_leads_by_the_asked_velocity_in_the_headings_com_velocity_axes(heading):
+    """The last knot's capture point leads the CoP by x'*/omega along the feet's heading, and by (58)'s
+    share across it (W_v 0.1 against 10): a walk ahead ends walking on, one to the side nearly at rest."""
+    from dcc_planner_ros.core.planning.references import capture_velocity
+    e_along, e_across = np.array([np.cos(heading), np.sin(heading)]), np.array([-np.sin(heading), np.cos(heading)])
+    v = np.append(0.12 * e_along + 0.05 * e_across, 0.0)
+    lead = capture_velocity(1.0, [10.0, 0.1, 1.0], v, heading)
+    np.testing.assert_allclose(lead, 0.12 * e_along + 0.0005 * e_across, atol=1e-12)
+    np.testing.assert_allclose(capture_velocity(0.5, [10.0, 0.1, 1.0], v, heading), lead / 2, atol=1e-12)
+
+
+def test_the_shipped_plans_end_at_rest(problem):
+    """targets.capture_lead is off in the shipped config: the capture point over the CoP at the last knot."""
     planner = RecedingHorizonPlanner(problem)
     chi = standing_state(problem)
-    refs = planner.references(chi, Goal(*goal))
-    assert problem.settings.targets.capture_lead == 1.0 and refs.travel_yaw == pytest.approx(0.0, abs=1e-9)
-    first = planner.references(chi, Goal(*goal), first=True)      # (58) along the travel, the lead not
-    np.testing.assert_allclose(first.capture_velocity, refs.capture_velocity, atol=1e-12)
-    assert np.linalg.norm(refs.com_velocity) == pytest.approx(problem.settings.targets.com_speed)
-    np.testing.assert_allclose(refs.capture_velocity, [1.0, 0.01] * refs.com_velocity[:2], atol=1e-9)
+    for first in (True, False):
+        refs = planner.references(chi, Goal(2.0, 1.0, 0.0), first=first)
+        assert np.linalg.norm(refs.com_velocity) > 0.1
+        np.testing.assert_array_equal(refs.capture_velocity, 0.0)
 
 
 def test_the_settle_costs_fade_in_near_the_goal_position_and_yaw_both(problem):

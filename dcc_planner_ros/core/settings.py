@@ -268,7 +268,7 @@ class TargetSettings:
                                   "horizon-end CoM target (weights.terminal_com) is put ahead by the distance the "
                                   "CoM has fallen behind |x'*| t since the walk's start, at most this (0: not "
                                   "used)", unit="m", lo=0.0, hi=5.0)
-    capture_lead: float = param(1.0, "the capture point at the last knot (weights.terminal_capture) this share "
+    capture_lead: float = param(0.0, "the capture point at the last knot (weights.terminal_capture) this share "
                                      "of x'*/omega ahead of the centre of pressure: the plan ends walking on at "
                                      "(58)'s velocity (1), or at rest (0)", lo=0.0, hi=2.0)
     com_velocity_axes: str = param("heading", "W_v's axes (eq. 58): along and across the direction to the goal "

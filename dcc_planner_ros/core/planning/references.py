@@ -42,6 +42,21 @@ def desired_speed(targets, distance: float) -> float:
     return targets.com_speed * min(1.0, distance / targets.slow_down_distance)
 
 
+def capture_velocity(lead: float, axes, com_velocity: np.ndarray, heading: float) -> np.ndarray:
+    """The velocity whose x'/omega the last knot's capture point leads the centre of pressure by
+    (weights.terminal_capture): `lead` (targets.capture_lead) times x'* in the axes of the feet's
+    `heading`, each component scaled by (58)'s W_v (`axes`) over the largest (on iCub along the heading
+    1, across it 0.01), so that the horizon's end asks little of a walk to the side, as (58) does at
+    every knot; in the heading's axes in the first plan too, whose (58) is along the travel. Measured
+    (docs/history.md, "The centre of pressure held at the sole's centre, and plans that end walking
+    on"): with x'* whole the walk to the side (0.3 m) took 16.0 s against 7.6."""
+    c, s = math.cos(heading), math.sin(heading)
+    R = np.array([[c, -s], [s, c]])
+    w = np.asarray(axes[:2], dtype=float)
+    share = w / max(float(np.max(w)), 1e-12)
+    return lead * (R @ (share * (R.T @ np.asarray(com_velocity)[:2])))
+
+
 def yaw_of(R: np.ndarray) -> float:
     """Heading of a rotation's x axis seen from above."""
     return math.atan2(R[1, 0], R[0, 0])
@@ -165,24 +180,10 @@ class ReferencePolicy:
         com_velocity = np.array([speed * direction[0], speed * direction[1], 0.0])   # (58)
         return References(centroid_target=target, foot_yaw=foot_yaw, foot_yaw_right=foot_yaw_right,
                           com_velocity=com_velocity,
-                          capture_velocity=self.capture_velocity(com_velocity, yaw),
+                          capture_velocity=capture_velocity(tgt.capture_lead, self.settings.weights.com_velocity_axes,
+                                                            com_velocity, yaw),
                           travel_yaw=travel_yaw, frame_rotation=Rz @ self.frame_standing, settle=settle,
                           com_target=com_target, finish=finish)
-
-
-    def capture_velocity(self, com_velocity: np.ndarray, heading: float) -> np.ndarray:
-        """The velocity whose x'/omega the last knot's capture point leads the centre of pressure by:
-        ``targets.capture_lead`` times x'* in the axes of the feet's `heading`, each component scaled
-        by (58)'s W_v over the largest (along the heading 1, across it 0.01 on iCub), so that the
-        horizon's end asks little of a walk to the side, as (58) does at every knot. In the heading's
-        axes in the first plan too, whose (58) is along the travel: measured, with x'* whole the walk
-        to the side (0.3 m) took 16.0 s against 7.6, its last step twice, and with the lead in the
-        first plan's axes 14.6 s."""
-        c, s = math.cos(heading), math.sin(heading)
-        R = np.array([[c, -s], [s, c]])
-        axes = np.asarray(self.settings.weights.com_velocity_axes[:2], dtype=float)
-        share = axes / max(float(np.max(axes)), 1e-12)
-        return self.settings.targets.capture_lead * (R @ (share * (R.T @ np.asarray(com_velocity)[:2])))
 
 
 class Pace:
