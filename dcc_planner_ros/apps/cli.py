@@ -109,8 +109,7 @@ def cmd_sim(args) -> int:
     summary = run(settings, Goal(*args.goal), Path(args.out), cycles, progress=lambda line: print(line, flush=True),
                   real_time=args.real_time)
     fell = f"fell at {summary['fall_time_s']:.2f} s" if summary["fell"] else "did not fall"
-    outcome = "reached" if summary["reached"] else "interrupted" if summary.get("interrupted") else "NOT reached"
-    print(f"{outcome}: goal error {summary['final_goal_error_m']:.3f} m "
+    print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']:.3f} m "
           f"after {summary['sim_time_s']:.1f} s; {fell}; normal force RMS error "
           f"{summary['tracking']['normal_force_rms_of_weight']['left']:.1%} / "
           f"{summary['tracking']['normal_force_rms_of_weight']['right']:.1%} of the weight; "
@@ -156,13 +155,13 @@ def cmd_walk(args) -> int:
     except WalkLogError as exc:
         print(f"walk: cannot start from {'--resume' if args.resume else '--from-log'}: {exc}", file=sys.stderr)
         return 2
-    outcome = "reached" if summary["reached"] else "interrupted" if summary.get("interrupted") else "NOT reached"
+    outcome = "reached" if summary["reached"] else "interrupted" if summary["interrupted"] else "NOT reached"
     print(f"{outcome}: goal error {summary['final_goal_error_m']:.3f} m, "
           f"yaw error {summary['final_yaw_error_rad']:.3f} rad after {summary['sim_time_s']:.1f} s, "
           f"{len(summary['touchdowns'])} touchdowns, {summary['failed_solves']} failed solves, "
           f"median solve {summary['solve_time_s']['median']:.2f} s")
     print(f"wrote {out / 'summary.json'} and {out / 'walk.png'}")
-    if summary.get("interrupted"):
+    if summary["interrupted"]:
         return 130
     return 0 if summary["reached"] else 1
 
@@ -209,8 +208,7 @@ def cmd_demo(args) -> int:
     summary = run_demo(tuple(args.goal), out, params, time_limit_s=args.time_limit, max_cycles=args.max_cycles,
                        progress=lambda line: print(line, flush=True), physics=args.physics,
                        real_time=args.real_time, domain_id=args.domain_id)
-    outcome = "reached" if summary["reached"] else "interrupted" if summary.get("interrupted") else "NOT reached"
-    print(f"{outcome}: goal error {summary['final_goal_error_m']} m "
+    print(f"{'reached' if summary['reached'] else 'NOT reached'}: goal error {summary['final_goal_error_m']} m "
           f"after {summary['cycles']} cycles, {len(summary['touchdowns'])} touchdowns, "
           f"median solve {summary['solve_time_s']['median']:.2f} s")
     if summary.get("physics"):

@@ -107,7 +107,7 @@ class WalkRecord:
                             if name != "cycle_start"}
 
     def drop_unfinished_cycle(self) -> None:
-        """Forget what the cycle under way when the walk was stopped had recorded (Ctrl-C)."""
+        """Forget what the cycle under way when the walk was stopped had recorded (a KeyboardInterrupt)."""
         for name, n in self.cycle_start.items():
             del getattr(self, name)[n:]
 
@@ -292,8 +292,8 @@ def run_walk(settings: Settings, goal: Goal, out: Path | None = None, progress=p
             chi, t = _lockstep_cycles(core, goal, chi, t, first_cycle, rec, monitor, progress, walk_log,
                                       t0_ns, save_cycles)
     except KeyboardInterrupt:
-        # stopped (Ctrl-C): the cycles walked so far are summarised, plotted and logged as any walk's,
-        # the cycle under way dropped
+        # stopped by a KeyboardInterrupt (Ctrl-C outside Ipopt, whose solve CasADi keeps from it): the
+        # cycles walked so far are summarised, plotted and logged as any walk's, the cycle under way dropped
         rec.drop_unfinished_cycle()
         if not rec.solve_time_s:
             if walk_log is not None:
